@@ -1,0 +1,68 @@
+# Self-documenting: every target with a `## ` comment shows up in `make help`.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+STAMP  := $(VENV)/.installed
+TORCH  ?= torch==2.13.0
+export MUJOCO_GL ?= osmesa
+
+.PHONY: help install gl dataset train sweep report demo test test-full lint bench clean
+
+help: ## list the targets, one line each
+	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
+	  awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-10s\033[0m %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || python3 -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	@# the CPU build of torch first, pinned, so nothing pulls a CUDA build over it
+	$(PIP) install -q $(TORCH)
+	$(PIP) install -q -e '.[dev]'
+	@touch $(STAMP)
+
+install: $(STAMP) ## create .venv with the CPU build of torch and the package (idempotent)
+
+gl: ## best effort: the OSMesa library MuJoCo needs to render offscreen on the CPU
+	@ldconfig -p 2>/dev/null | grep -q libOSMesa || \
+	  { command -v apt-get >/dev/null && \
+	    { apt-get install -y -q libosmesa6 >/dev/null 2>&1 || \
+	      { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libosmesa6 >/dev/null 2>&1; }; } ; } || \
+	  echo "note: libosmesa6 not installed; renders fall back to matplotlib"
+
+dataset: install ## generate the four full datasets into data/ (1000 episodes each)
+	@echo 'make dataset: the generator lands with issue 3'
+
+train: install ## one training run (pass ARGS="model=transformer data=unseen")
+	@echo 'make train: the training pipeline lands with issue 4'
+
+sweep: install ## the thesis tables 5.1-5.3 as Hydra multirun sweeps (SEEDS="range(10)")
+	@echo 'make sweep: the thesis sweeps land with issue 5'
+
+report: install ## tables and figures from finished runs into reports/
+	@echo 'make report: the report lands with issue 5'
+
+demo: install gl ## the main job on a small embedded default: data, train, report (<10 min on 2 cores)
+	@echo 'make demo: the main job lands with issue 5'
+
+test: install ## lint and the fast test suite (what .ci/run calls)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(PY) -m pytest
+
+test-full: install gl ## every test, slow ones included
+	$(PY) -m pytest -m 'slow or not slow'
+
+lint: install ## ruff check and format check
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+bench: install ## benchmark scripts; each prints ratios measured side by side
+	@ls bench/*.py >/dev/null 2>&1 || { echo "make bench: no benchmarks yet (issues 3, 4, 6)"; exit 0; }
+	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+clean: ## remove the venv, caches, generated data and run outputs
+	rm -rf $(VENV) data outputs multirun reports lightning_logs .pytest_cache .ruff_cache
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

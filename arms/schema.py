@@ -1,0 +1,168 @@
+"""The HDF5 dataset format shared by the generator (writer) and the learning code (reader).
+
+One file per setting. N episodes, T frames, K_max keypoints, E_max links:
+
+    keypoints     float32 [N, T, K_max, 2]  x, y per frame; NaN in padding
+    adjacency     uint8   [N, K_max, K_max] symmetric, zero diagonal, zero padding
+    n_keypoints   int16   [N]
+    object_id     int16   [N, K_max]        -1 in padding
+    structure     str     [N]               family name
+    substructure  str     [N]               variant name
+    n_links       int16   [N]               links of the (largest) arm
+    links         int16   [N, E_max, 2]     keypoint index pairs; -1 in padding
+    link_length   float32 [N, T, E_max]     NaN in padding
+    seed          int64   [N]               per-episode seed
+    splits/<split>/<train|val|test>  int64 [*]  episode indices
+    attrs: schema_version, config (YAML), versions (YAML)
+
+`structure_learning` reads files only through this module.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+SCHEMA_VERSION = 1
+
+#: name -> (dtype, number of dimensions); extra datasets in a file are allowed.
+ARRAYS: dict[str, tuple[str, int]] = {
+    "keypoints": ("float32", 4),
+    "adjacency": ("uint8", 3),
+    "n_keypoints": ("int16", 1),
+    "object_id": ("int16", 2),
+    "structure": ("str", 1),
+    "substructure": ("str", 1),
+    "n_links": ("int16", 1),
+    "links": ("int16", 3),
+    "link_length": ("float32", 3),
+    "seed": ("int64", 1),
+}
+SPLIT_PARTS = ("train", "val", "test")
+
+
+class SchemaError(ValueError):
+    """A file that is not a dataset of this schema; the message is one line for people."""
+
+
+@dataclass
+class Episodes:
+    """Episodes held in memory, as the arrays of the schema (see the module docstring)."""
+
+    arrays: dict[str, np.ndarray]
+    splits: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    attrs: dict[str, object] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.arrays["keypoints"].shape[0])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.arrays[name]
+
+    def split(self, name: str, part: str) -> np.ndarray:
+        """Episode indices of `part` (train, val, test) of split `name`."""
+        if name not in self.splits:
+            known = ", ".join(sorted(self.splits)) or "none"
+            raise SchemaError(f"split '{name}' does not exist in this dataset (it has: {known})")
+        if part not in self.splits[name]:
+            raise SchemaError(f"split '{name}' has no part '{part}'")
+        return self.splits[name][part]
+
+
+def _check_arrays(arrays: dict[str, np.ndarray]) -> None:
+    missing = [k for k in ARRAYS if k not in arrays]
+    if missing:
+        raise SchemaError(f"dataset is missing arrays: {', '.join(missing)}")
+    n = arrays["keypoints"].shape[0]
+    for name, (_, ndim) in ARRAYS.items():
+        a = arrays[name]
+        if a.ndim != ndim or a.shape[0] != n:
+            raise SchemaError(
+                f"array '{name}' has shape {a.shape}; expected {ndim} dimensions, {n} episodes"
+            )
+
+
+def write_episodes(
+    path: str | os.PathLike,
+    episodes: Episodes,
+    *,
+    overwrite: bool = False,
+) -> Path:
+    """Write `episodes` to `path` atomically: a temporary file in the same folder, then rename.
+
+    A killed writer leaves no file at `path` (at most a `.tmp` file that the next run removes).
+    """
+    path = Path(path)
+    _check_arrays(episodes.arrays)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass overwrite=true to replace it")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            for name, (dtype, _) in ARRAYS.items():
+                a = episodes.arrays[name]
+                if dtype == "str":
+                    f.create_dataset(
+                        name, data=np.asarray(a, dtype=object), dtype=h5py.string_dtype()
+                    )
+                else:
+                    f.create_dataset(name, data=np.asarray(a, dtype=dtype))
+            for name, a in episodes.arrays.items():  # extra arrays, kept as they are
+                if name not in ARRAYS:
+                    f.create_dataset(name, data=a)
+            for split, parts in episodes.splits.items():
+                for part in SPLIT_PARTS:
+                    f.create_dataset(
+                        f"splits/{split}/{part}",
+                        data=np.asarray(parts.get(part, []), dtype="int64"),
+                    )
+            f.attrs["schema_version"] = SCHEMA_VERSION
+            for key, value in episodes.attrs.items():
+                if key != "schema_version":
+                    f.attrs[key] = value
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_episodes(path: str | os.PathLike) -> Episodes:
+    """Read a whole dataset file into memory; raises SchemaError with a one-line reason."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"dataset file {path} does not exist")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise SchemaError(f"{path} is not a readable HDF5 file ({err})") from None
+    with f:
+        version = f.attrs.get("schema_version")
+        if version is None:
+            raise SchemaError(f"{path} has no schema_version; it is not an arms dataset")
+        if int(version) != SCHEMA_VERSION:
+            raise SchemaError(
+                f"{path} has schema_version {int(version)}; this code reads version "
+                f"{SCHEMA_VERSION}: regenerate it with `make dataset`"
+            )
+        arrays: dict[str, np.ndarray] = {}
+        for name in f:
+            if name == "splits":
+                continue
+            a = f[name][()]
+            if ARRAYS.get(name, ("",))[0] == "str":
+                a = np.array([s.decode() if isinstance(s, bytes) else s for s in a], dtype=object)
+            arrays[name] = a
+        splits = {
+            s: {p: f[f"splits/{s}/{p}"][()] for p in f[f"splits/{s}"]} for s in f.get("splits", {})
+        }
+        attrs = dict(f.attrs)
+    _check_arrays(arrays)
+    return Episodes(arrays=arrays, splits=splits, attrs=attrs)
