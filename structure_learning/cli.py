@@ -1,22 +1,169 @@
-"""The `structure-learning` console script: subcommands for users of the toolkit."""
+"""The `structure-learning` console script: subcommands for users of the toolkit.
+
+    structure-learning predict INPUT [--model NAME | --checkpoint PATH] [--threshold P]
+                               [--out RESULT.json] [--plot PICTURE.png] [--format FMT]
+                               [--individual NAME] [--episode I]
+    structure-learning models
+    structure-learning export RUN_DIR_OR_CKPT --out FILE.pt
+
+Problems with the user's input end with one line on stderr and exit code 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import warnings
 
 from structure_learning import __version__
 
+EXIT_INPUT = 2
+FORMATS = ("auto", "npz", "npy", "csv", "h5", "dlc", "sleap")  # = io.FORMATS, kept import-free
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line on stderr (exit code 2)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _probability(text: str) -> float:
+    try:
+        p = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not 0.0 <= p <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is not a probability in [0, 1]")
+    return p
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="structure-learning",
         description="Infer which keypoints of an articulated object are linked, "
         "from their x-y trajectories.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser(
+        "predict",
+        help="infer the skeleton of a keypoint file",
+        description="Infer the links between the keypoints of INPUT. Prints a summary; "
+        "--out writes the full result as JSON, --plot a picture.",
+        epilog="Input: at least 2 keypoints and 20 frames (more for some trained models); NaN "
+        "marks a missing value. Bad input ends with one line on stderr and exit code 2. "
+        "Models and input rules: docs/models.md.",
+    )
+    p.add_argument("input", metavar="INPUT", help="keypoint file (npz, npy, csv, h5, dlc, sleap)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument(
+        "--model",
+        default=None,
+        help="model name from `structure-learning models` (default: rigidity)",
+    )
+    which.add_argument("--checkpoint", metavar="PATH", help="a packaged model file (.pt)")
+    p.add_argument(
+        "--threshold",
+        type=_probability,
+        default=0.5,
+        metavar="P",
+        help="probability at which a pair counts as linked (default 0.5)",
+    )
+    p.add_argument("--out", metavar="RESULT.json", help="write the result as JSON")
+    p.add_argument("--plot", metavar="PICTURE.png", help="draw the skeleton over the first frame")
+    p.add_argument("--format", choices=FORMATS, default="auto", help="input format (default auto)")
+    p.add_argument(
+        "--individual",
+        metavar="NAME",
+        help="only this tracked individual (default: all of them as one scene)",
+    )
+    p.add_argument("--episode", type=int, metavar="I", help="episode I of a file holding several")
+
+    sub.add_parser("models", help="list the available models", description="List the models.")
+
+    e = sub.add_parser(
+        "export",
+        help="package a training run's best checkpoint as a model file",
+        description="Convert a training run (its folder or a Lightning .ckpt) into a packaged "
+        "model file that `predict --checkpoint` loads safely.",
+    )
+    e.add_argument("source", metavar="RUN_DIR_OR_CKPT")
+    e.add_argument("--out", metavar="FILE.pt", required=True)
     return parser
+
+
+def _fail(message: str) -> int:
+    print(f"structure-learning: error: {message}", file=sys.stderr)
+    return EXIT_INPUT
+
+
+def _predict(args) -> int:
+    from structure_learning.api import infer_structure
+    from structure_learning.io import InputError, read_keypoints
+    from structure_learning.predict import load_predictor, plot_structure, prepare_keypoints
+
+    try:
+        # libraries' warnings would break the one-line errors; ours the result carries
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            data = read_keypoints(args.input, args.format, args.individual, args.episode)
+            predictor = load_predictor(model=args.model, checkpoint=args.checkpoint)
+            clean, _ = prepare_keypoints(data.keypoints, data.names, predictor.min_frames)
+            result = infer_structure(
+                data.keypoints, threshold=args.threshold, names=data.names, predictor=predictor
+            )
+    except InputError as e:
+        return _fail(str(e))
+    result.object_id = data.object_id
+    for message in result.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    try:
+        if args.out:
+            source = {"path": data.source, "format": data.format, "n_frames": int(clean.shape[0])}
+            with open(args.out, "w") as f:
+                f.write(result.to_json({"input": source}))
+        if args.plot:
+            plot_structure(result, clean, args.plot)
+    except (OSError, ValueError) as e:
+        return _fail(f"cannot write the output: {str(e).splitlines()[0]}")
+    print(result.summary())
+    if args.out:
+        print(f"wrote {args.out}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _models(args) -> int:
+    from structure_learning.io import InputError
+    from structure_learning.predict import available_models, load_predictor
+
+    for row in available_models():
+        line = f"{row['name']:<16} {row['kind']:<9} {row['description']}"
+        if row["kind"] == "packaged":
+            try:
+                info = load_predictor(model=row["name"]).info
+                f1 = info["metrics"].get("f1")
+                line = f"{row['name']:<16} {row['kind']:<9} test F1 {f1:.3f}" if f1 else line
+            except InputError as e:
+                line = f"{row['name']:<16} unusable  {e}"
+        print(line)
+    return 0
+
+
+def _export(args) -> int:
+    from structure_learning.checkpoints import export_run
+    from structure_learning.io import InputError
+
+    try:
+        path, sha = export_run(args.source, args.out)
+    except InputError as e:
+        return _fail(str(e))
+    print(f"wrote {path} (sha256 {sha})")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,7 +172,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    return 0
+    try:
+        return {"predict": _predict, "models": _models, "export": _export}[args.command](args)
+    except BrokenPipeError:  # `structure-learning predict ... | head`: the reader left
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,0 +1,420 @@
+"""From a user's keypoints to link probabilities: input checks, clean-up, the models that run.
+
+    prepare_keypoints(keypoints [T, K, 2], names) -> (clean [T, K, 2], warnings)
+    load_predictor(model=NAME | checkpoint=PATH) -> Predictor
+    Predictor.probabilities(list of [T, K, 2]) -> list of [K, K]
+
+Input rules (each broken one is an `InputError` with a one-line message):
+shape [T, K, 2] with K >= 2 and T >= MIN_FRAMES (a packaged model may ask for more); finite
+values or NaN for missing ones; no keypoint missing in every frame. Missing values are filled
+by linear interpolation over time (held at the ends), with a warning that says how many; a
+keypoint that never moves gets a warning that its links cannot be identified. Positions are
+centred and scaled to unit RMS spread, so units, offset and scale do not matter.
+
+Models: `rigidity` and `rigidity_tree` (physics baselines, no training, any T and K) and
+packaged trained models (`structure_learning.checkpoints`). A trained model sees sequences of
+the length it was trained on: longer inputs are cut into overlapping windows whose
+probabilities are averaged, shorter ones are resampled (linear interpolation) to that length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from structure_learning.io import InputError
+
+#: fewest frames any model accepts (the distance statistics of `rigidity` need a few dozen
+#: frames of motion to separate links from joints)
+MIN_FRAMES = 20
+#: at most this many windows of a long sequence are run through a trained model
+MAX_WINDOWS = 8
+
+PHYSICS_MODELS = {
+    "rigidity": "physics baseline: a pair is linked when its distance stays constant "
+    "(coefficient of variation below a threshold); no training",
+    "rigidity_tree": "rigidity, then a minimum spanning tree per connected object "
+    "(n - 1 links per object); no training",
+}
+
+
+def prepare_keypoints(
+    keypoints, names: list[str] | None = None, min_frames: int = MIN_FRAMES
+) -> tuple[np.ndarray, list[str]]:
+    """Check and clean one episode. keypoints [T, K, 2] -> (float64 [T', K, 2], warnings).
+
+    T' = T less leading and trailing frames in which every keypoint is missing.
+    """
+    try:
+        x = np.array(keypoints, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError("keypoints are not a numeric array") from None
+    if x.ndim != 3 or x.shape[-1] != 2:
+        hint = ""
+        if x.ndim == 4 and x.shape[-1] == 2:
+            hint = " (this looks like several episodes: pick one, e.g. with --episode I)"
+        elif x.ndim == 3 and x.shape[1] == 2:
+            hint = " (this looks like [T, 2, K]: move the x-y axis last)"
+        raise InputError(
+            f"keypoints must have shape [T, K, 2] (frames, keypoints, x-y); got "
+            f"{list(x.shape)}{hint}"
+        )
+    t, k, _ = x.shape
+    names = [str(i) for i in range(k)] if names is None else list(names)
+    if len(names) != k:
+        raise InputError(f"{len(names)} names were given for {k} keypoints")
+    if k < 2:
+        raise InputError(f"need at least 2 keypoints to find links; got {k}")
+    inf = np.isinf(x)
+    if inf.any():
+        bad = np.flatnonzero(inf.any(axis=(0, 2)))
+        raise InputError(
+            f"keypoints hold {int(inf.sum())} infinite values (keypoints "
+            f"{_list_names(names, bad)}); mark missing values with NaN instead"
+        )
+    missing = np.isnan(x).any(axis=2)  # [T, K]
+    x[missing] = np.nan
+    never = np.flatnonzero(missing.all(axis=0))
+    if never.size:
+        raise InputError(
+            f"keypoint {_list_names(names, never)} is missing (NaN) in every frame; "
+            "drop it from the input"
+        )
+    present = ~missing.all(axis=1)
+    first, last = np.flatnonzero(present)[[0, -1]]
+    warnings = []
+    if first > 0 or last < t - 1:
+        warnings.append(
+            f"dropped {first + t - 1 - last} leading/trailing frames in which every keypoint "
+            "is missing"
+        )
+        x, missing = x[first : last + 1], missing[first : last + 1]
+        t = x.shape[0]
+    if t < min_frames:
+        raise InputError(f"need at least {min_frames} frames; got {t}")
+    if missing.any():
+        warnings.append(_fill_missing(x, missing, names))
+    motion = np.linalg.norm(x - x.mean(axis=0), axis=2).max(axis=0)  # [K]
+    spread = np.sqrt(np.mean((x - x.mean(axis=(0, 1))) ** 2) * 2)
+    still = np.flatnonzero(motion <= 1e-6 * max(spread, 1e-300))
+    for i in still:
+        warnings.append(
+            f"keypoint '{names[i]}' never moves: its links cannot be identified from its own motion"
+        )
+    return x, warnings
+
+
+def _list_names(names: list[str], idx: np.ndarray, most: int = 5) -> str:
+    shown = ", ".join(f"'{names[i]}'" for i in idx[:most])
+    return shown + (f" and {len(idx) - most} more" if len(idx) > most else "")
+
+
+def _fill_missing(x: np.ndarray, missing: np.ndarray, names: list[str]) -> str:
+    """Fill NaN in place by linear interpolation over time; returns the warning."""
+    t = np.arange(x.shape[0])
+    cols = np.flatnonzero(missing.any(axis=0))
+    for i in cols:  # one keypoint at a time: each has its own valid frames
+        ok = ~missing[:, i]
+        for c in range(2):
+            x[~ok, i, c] = np.interp(t[~ok], t[ok], x[ok, i, c])
+    per = ", ".join(f"'{names[i]}': {int(missing[:, i].sum())}" for i in cols[:5])
+    more = f" and {len(cols) - 5} more keypoints" if len(cols) > 5 else ""
+    return (
+        f"interpolated {int(missing.sum())} missing keypoint positions in "
+        f"{int(missing.any(axis=1).sum())} of {x.shape[0]} frames ({per}{more})"
+    )
+
+
+def normalise(x: np.ndarray) -> np.ndarray:
+    """Centre on the mean position and scale to unit RMS spread: [T, K, 2] -> [T, K, 2]."""
+    centred = x - x.mean(axis=(0, 1), keepdims=True)
+    spread = np.sqrt(np.mean(centred**2) * 2)
+    return centred / spread if spread > 0 else centred
+
+
+@dataclass
+class Predictor:
+    """A model ready to run. probabilities(episodes) takes clean [T, K, 2] arrays."""
+
+    name: str
+    min_frames: int = MIN_FRAMES
+    checkpoint: str | None = None
+    sha256: str | None = None
+    description: str = ""
+    max_keypoints: int | None = None
+    info: dict = field(default_factory=dict)
+
+    def probabilities(self, episodes: list[np.ndarray]) -> list[np.ndarray]:
+        raise NotImplementedError
+
+
+@dataclass
+class RigidityPredictor(Predictor):
+    tree: bool = False
+    cv_threshold: float | None = None
+
+    def probabilities(self, episodes: list[np.ndarray]) -> list[np.ndarray]:
+        from structure_learning.models import rigidity
+
+        thr = self.cv_threshold or rigidity.DEFAULT_CV_THRESHOLD
+        fn = rigidity.rigidity_tree_probs if self.tree else rigidity.rigidity_probs
+        out: list[np.ndarray | None] = [None] * len(episodes)
+        # episodes of one shape go through in one vectorised call
+        for idx in _group_by_shape(episodes).values():
+            batch = np.stack([normalise(episodes[i]) for i in idx])
+            for i, p in zip(idx, fn(batch, thr)):
+                out[i] = p
+        return out
+
+
+def _group_by_shape(episodes: list[np.ndarray]) -> dict[tuple, list[int]]:
+    groups: dict[tuple, list[int]] = {}
+    for i, e in enumerate(episodes):
+        groups.setdefault(e.shape, []).append(i)
+    return groups
+
+
+@dataclass
+class TrainedPredictor(Predictor):
+    packaged: object = None
+    network: object = None
+    level: str = "object"
+    inputs: tuple = ()
+    n_frames: int | None = None
+    batch_pairs: int = 2048
+    batch_episodes: int = 32
+    device: str = "cpu"
+
+    def to(self, device: str) -> TrainedPredictor:
+        """Run the network on `device` ("cpu", "cuda"); features stay numpy on the CPU."""
+        self.network.to(device)
+        self.device = device
+        return self
+
+    def windows(self, x: np.ndarray) -> np.ndarray:
+        """[T, K, 2] -> [W, n_frames, K, 2]: resampled up, or overlapping windows."""
+        n = self.n_frames
+        t = x.shape[0]
+        if n is None or t == n:
+            return x[None]
+        if t < n:
+            src = np.linspace(0, t - 1, n)
+            lo = np.floor(src).astype(int)
+            hi = np.minimum(lo + 1, t - 1)
+            w = (src - lo)[:, None, None]
+            return ((1 - w) * x[lo] + w * x[hi])[None]
+        count = min(MAX_WINDOWS, int(np.ceil((t - n) / (n / 2))) + 1)
+        starts = np.linspace(0, t - n, count).round().astype(int)
+        return np.stack([x[s : s + n] for s in starts])
+
+    def probabilities(self, episodes: list[np.ndarray]) -> list[np.ndarray]:
+        if self.max_keypoints is not None:
+            for e in episodes:
+                if e.shape[1] > self.max_keypoints:
+                    raise InputError(
+                        f"model {self.name} handles at most {self.max_keypoints} keypoints; "
+                        f"the input has {e.shape[1]}"
+                    )
+        windows = [self.windows(normalise(e)) for e in episodes]
+        out: list[np.ndarray | None] = [None] * len(episodes)
+        # windows of one length (all of them, unless the model has no n_frames) form a batch
+        by_length: dict[int, list[int]] = {}
+        for n, w in enumerate(windows):
+            by_length.setdefault(w.shape[1], []).append(n)
+        for idx in by_length.values():
+            rows = [r for n in idx for r in windows[n]]
+            owner = np.repeat(idx, [len(windows[n]) for n in idx])
+            probs = self._run_rows(rows)
+            for n in idx:
+                k = episodes[n].shape[1]
+                p = probs[owner == n, :k, :k].mean(axis=0)
+                p = 0.5 * (p + p.T)
+                np.fill_diagonal(p, 0.0)
+                out[n] = p
+        return out
+
+    def _run_rows(self, rows: list[np.ndarray]) -> np.ndarray:
+        """Rows [T, K_r, 2] of one T, padded to a common K -> probabilities [R, K, K]."""
+        import torch
+
+        from structure_learning.features import episode_features
+
+        k_max = max(r.shape[1] for r in rows)
+        kp = np.full((len(rows), rows[0].shape[0], k_max, 2), np.nan)
+        n_kp = np.array([r.shape[1] for r in rows])
+        for r, x in enumerate(rows):
+            kp[r, :, : x.shape[1]] = x
+        feats = episode_features(kp, n_kp, self.packaged.feature_config)
+        feats = {k: torch.from_numpy(v).to(self.device) for k, v in feats.items()}
+        valid = torch.from_numpy(np.arange(k_max)[None] < n_kp[:, None]).to(self.device)
+        with torch.inference_mode():
+            if self.level == "object":
+                return self._object_probs(feats, valid)
+            return self._pair_probs(feats, valid, n_kp)
+
+    def _object_probs(self, feats: dict, valid) -> np.ndarray:
+        import torch
+
+        chunks = []
+        n = valid.shape[0]
+        for s in range(0, n, self.batch_episodes):
+            args = {
+                name: feats[name][s : s + self.batch_episodes] for name in ("xy", "jerk", "psd")
+            }
+            args["mask"] = valid[s : s + self.batch_episodes]
+            logits = self.network(*[args[name] for name in self.inputs])
+            chunks.append(torch.sigmoid(logits).double().cpu().numpy())
+        return np.concatenate(chunks)
+
+    def _pair_probs(self, feats: dict, valid, n_kp: np.ndarray) -> np.ndarray:
+        import torch
+
+        rows, k_max = valid.shape
+        iu, ju = np.triu_indices(k_max, 1)
+        probs = np.zeros((rows, k_max, k_max))
+        # rows go in chunks of about `batch_pairs` pairs; the context is sent once per chunk
+        step = max(1, self.batch_pairs // max(1, len(iu)))
+        for a in range(0, rows, step):
+            b = min(rows, a + step)
+            keep = (iu[None] < n_kp[a:b, None]) & (ju[None] < n_kp[a:b, None])
+            r_idx, p_idx = np.nonzero(keep)  # row in the chunk, pair index
+            r = torch.from_numpy(r_idx).to(self.device)
+            i = torch.from_numpy(iu[p_idx]).to(self.device)
+            j = torch.from_numpy(ju[p_idx]).to(self.device)
+            members = torch.stack([i, j], 1)  # [B, 2]
+            chunk = {name: feats[name][a:b] for name in ("xy", "jerk", "psd")}
+            args = {name: chunk[name][r[:, None], members] for name in chunk}  # [B, 2, L, 2]
+            args.update(
+                ctx_xy=chunk["xy"],
+                ctx_jerk=chunk["jerk"],
+                ctx_psd=chunk["psd"],
+                ctx_valid=valid[a:b],
+                ctx_index=r,
+                i=i,
+                j=j,
+            )
+            logits = self.network(*[args[name] for name in self.inputs])
+            probs[a + r_idx, iu[p_idx], ju[p_idx]] = torch.sigmoid(logits).double().cpu().numpy()
+        return probs + probs.transpose(0, 2, 1)
+
+
+def predictor_from_packaged(packaged) -> TrainedPredictor:
+    """A ready-to-run predictor from a `checkpoints.PackagedModel`."""
+    from structure_learning.checkpoints import CheckpointError
+    from structure_learning.features import feature_config
+    from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
+
+    try:
+        network = build_model(packaged.model, **packaged.model_kwargs)
+        network.load_state_dict(packaged.state_dict)
+        cfg = feature_config(packaged.feature_config)
+    except (ValueError, RuntimeError, TypeError) as e:
+        reason = str(e).strip().splitlines()[0]
+        raise CheckpointError(
+            f"{packaged.path}: its weights do not fit model '{packaged.model}': {reason[:160]}"
+        ) from None
+    network.eval()
+    n_frames = packaged.input.get("n_frames")
+    min_frames = max(MIN_FRAMES, cfg.nperseg)
+    k_max = packaged.model_kwargs.get("k_max") if MODEL_LEVEL[packaged.model] == "pair" else None
+    if packaged.model == "lstm_context" and k_max is None:
+        k_max = 16
+    return TrainedPredictor(
+        name=Path(packaged.path).stem if packaged.path else packaged.model,
+        min_frames=min_frames,
+        checkpoint=packaged.path,
+        sha256=packaged.sha256,
+        description=f"trained {packaged.model}",
+        max_keypoints=k_max if packaged.model == "lstm_context" else None,
+        info={"train_command": packaged.train_command, "metrics": packaged.metrics},
+        packaged=packaged,
+        network=network,
+        level=MODEL_LEVEL[packaged.model],
+        inputs=MODEL_INPUTS[packaged.model],
+        n_frames=int(n_frames) if n_frames else None,
+    )
+
+
+def available_models() -> list[dict]:
+    """The models `--model` accepts: physics baselines first, then shipped packaged files."""
+    from structure_learning.checkpoints import pretrained_files
+
+    rows = [{"name": n, "kind": "physics", "description": d} for n, d in PHYSICS_MODELS.items()]
+    for name, path in pretrained_files().items():
+        rows.append({"name": name, "kind": "packaged", "description": str(path), "path": path})
+    return rows
+
+
+def load_predictor(model: str | None = None, checkpoint: str | None = None) -> Predictor:
+    """The predictor for `--model NAME` or `--checkpoint PATH` (default: `rigidity`)."""
+    from structure_learning import checkpoints
+
+    if checkpoint is not None:
+        return predictor_from_packaged(checkpoints.load_packaged(checkpoint))
+    model = model or "rigidity"
+    if model in PHYSICS_MODELS:
+        return RigidityPredictor(
+            name=model, description=PHYSICS_MODELS[model], tree=model == "rigidity_tree"
+        )
+    shipped = checkpoints.pretrained_files()
+    if model in shipped:
+        return predictor_from_packaged(checkpoints.load_packaged(shipped[model]))
+    names = [m["name"] for m in available_models()]
+    raise InputError(
+        f"unknown model '{model}' (available: {', '.join(names)}); "
+        "a trained model of your own goes in with --checkpoint FILE.pt"
+    )
+
+
+def plot_structure(result, keypoints: np.ndarray, path, title: str | None = None) -> None:
+    """Draw the skeleton over the first frame with each keypoint's trail, links shaded by
+    probability (pairs just under the threshold dashed), and save it to `path` (PNG, SVG...).
+
+    result: an `api.StructureResult`; keypoints: the clean [T, K, 2] it was inferred from.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    x = np.asarray(keypoints)
+    k = x.shape[1]
+    p = result.probabilities
+    cmap = plt.get_cmap("viridis_r")  # dark = probable, so links stand out on white
+    fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=110)
+    for i in range(k):  # trails: one line per keypoint
+        ax.plot(x[:, i, 0], x[:, i, 1], color="0.75", lw=0.8, zorder=1)
+    first = x[0]
+    iu, ju = np.triu_indices(k, 1)
+    pu = p[iu, ju]
+    near = (pu >= 0.5 * result.threshold) & (pu < result.threshold)
+    if near.any():
+        segs = np.stack([first[iu[near]], first[ju[near]]], 1)
+        ax.add_collection(
+            LineCollection(segs, colors=cmap(pu[near]), linestyles="--", lw=1.0, zorder=2)
+        )
+    links = pu >= result.threshold
+    if links.any():
+        segs = np.stack([first[iu[links]], first[ju[links]]], 1)
+        ax.add_collection(LineCollection(segs, colors=cmap(pu[links]), lw=3.0, zorder=3))
+    oid = getattr(result, "object_id", None)
+    colours = "crimson" if oid is None else plt.get_cmap("tab10")(np.asarray(oid) % 10)
+    ax.scatter(first[:, 0], first[:, 1], s=30, c=colours, zorder=4)
+    if k <= 40:
+        for i, name in enumerate(result.names):
+            ax.annotate(name, first[i], xytext=(4, 4), textcoords="offset points", fontsize=8)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1))
+    fig.colorbar(sm, ax=ax, label="link probability", shrink=0.8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(
+        title or f"{result.model}: {len(result.edges)} links (solid: p >= {result.threshold:g})",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,100 @@
+"""The physics baseline: distance rigidity, its fitted threshold, the spanning-tree variant."""
+
+import numpy as np
+from conftest import chain, chain_adjacency
+
+from structure_learning.models import rigidity
+
+
+def test_links_are_rigid_and_joints_are_not():
+    x = chain(4)
+    cv = rigidity.distance_cv(x)
+    adj = chain_adjacency(4).astype(bool)
+    off = ~np.eye(5, dtype=bool)
+    assert cv[adj].max() < 1e-9
+    assert cv[off & ~adj].min() > 0.05
+    np.testing.assert_allclose(cv, cv.T)
+    np.testing.assert_array_equal(rigidity.rigidity_adjacency(x), chain_adjacency(4))
+
+
+def test_probability_is_one_half_at_the_threshold():
+    cv = np.array([[0.0, 0.02, 0.04], [0.02, 0.0, 0.01], [0.04, 0.01, 0.0]])
+    p = rigidity.cv_to_probability(cv, threshold=0.02)
+    assert p[0, 1] == 0.5
+    assert p[1, 2] > 0.5 > p[0, 2]
+    assert np.all(np.diag(p) == 0)
+
+
+def test_batch_matches_single_and_padding_is_ignored():
+    a, b = chain(3, seed=1), chain(3, seed=2)
+    batch = np.stack([a, b])
+    np.testing.assert_allclose(rigidity.distance_cv(batch)[1], rigidity.distance_cv(b))
+    padded = np.concatenate([a, np.full((a.shape[0], 2, 2), np.nan)], axis=1)
+    cv = rigidity.distance_cv(padded)
+    np.testing.assert_allclose(cv[:4, :4], rigidity.distance_cv(a))
+    assert np.isinf(cv[0, 4]) and rigidity.rigidity_probs(padded)[0, 4] == 0
+
+
+def test_fit_threshold_separates_links_from_joints():
+    rng = np.random.default_rng(0)
+    eps = []
+    for s in range(4):
+        x = chain(3, seed=s)
+        x = x + rng.normal(0, 0.004, x.shape)  # tracking noise: links get cv ~ 0.01
+        eps.append((x, chain_adjacency(3)))
+    thr = rigidity.fit_threshold(eps)
+    cvs = [rigidity.distance_cv(x) for x, _ in eps]
+    links = np.concatenate([c[a.astype(bool)] for c, (_, a) in zip(cvs, eps)])
+    iu = np.triu_indices(4, 1)
+    others = np.concatenate([c[iu][a[iu] == 0] for c, (_, a) in zip(cvs, eps)])
+    assert links.max() < thr < others.min()
+
+
+def test_fit_threshold_reads_schema_arrays():
+    x = np.stack([chain(3, seed=0), chain(3, seed=1)])
+    x = np.concatenate([x, np.full(x.shape[:2] + (1, 2), np.nan)], axis=2)  # pad K to 5
+    adj = np.zeros((2, 5, 5), np.uint8)
+    adj[:, :4, :4] = chain_adjacency(3)
+    thr = rigidity.fit_threshold({"keypoints": x, "adjacency": adj, "n_keypoints": [4, 4]})
+    assert 0 < thr < 0.05
+
+
+def test_spanning_tree_keeps_one_tree_per_object():
+    # a rigid triangle (3 rigid pairs) and, far away, a separate 2-link chain
+    t = 100
+    ang = np.linspace(0, 3, t)
+    rot = np.stack([np.cos(ang), -np.sin(ang), np.sin(ang), np.cos(ang)], -1).reshape(t, 2, 2)
+    tri = np.array([[0, 0], [1, 0], [0.3, 0.8]]) @ rot.transpose(0, 2, 1)
+    tri = tri + np.stack([ang, np.sin(ang)], -1)[:, None]
+    arm = chain(2, t=t, seed=3, base=(5.0, 0.0))
+    x = np.concatenate([tri, arm], axis=1)
+    plain = rigidity.rigidity_adjacency(x)
+    assert plain[:3, :3].sum() == 6  # all three triangle pairs are rigid
+    tree = rigidity.spanning_tree_adjacency(rigidity.distance_cv(x))
+    assert tree[:3, :3].sum() == 4  # a tree over 3 keypoints: 2 links
+    np.testing.assert_array_equal(tree[3:, 3:], chain_adjacency(2))
+    assert tree[:3, 3:].sum() == 0
+    labels = rigidity.object_labels(rigidity.distance_cv(x))
+    assert len(set(labels[:3])) == 1 and len(set(labels[3:])) == 1 and labels[0] != labels[3]
+    p = rigidity.rigidity_tree_probs(x)
+    np.testing.assert_array_equal((p >= 0.5).astype(np.uint8), tree)
+
+
+def test_evaluation_command_prints_both_variants(tmp_path, capsys):
+    from structure_learning.synthetic import write_synthetic_datasets
+
+    paths = write_synthetic_datasets(tmp_path, n_per_family=4, t=40)
+    rigidity.main([str(paths["fixed"]), "--split", "seen"])
+    out = capsys.readouterr().out.splitlines()
+    rows = {line.split()[0]: line.split() for line in out[2:6]}
+    assert set(rows) == {"rigidity", "rigidity_tree", "rigidity*", "rigidity_tree*"}
+    # the synthetic chains' links are exactly rigid and every joint turns: the fitted
+    # threshold finds every link
+    assert float(rows["rigidity*"][3]) == 1.0
+
+
+def test_link_f1_counts_valid_pairs_only():
+    cv = np.array([[[0, 0.001, 1], [0.001, 0, 1], [1, 1, 0]]], float)
+    adj = np.array([[[0, 1, 1], [1, 0, 0], [1, 0, 0]]])
+    assert rigidity.link_f1(cv, adj, [3], 0.01, False) == (1.0, 0.5, 2 / 3)
+    assert rigidity.link_f1(cv, adj, [2], 0.01, False) == (1.0, 1.0, 1.0)
