@@ -33,19 +33,25 @@ gl: ## best effort: the OSMesa library MuJoCo needs to render offscreen on the C
 	  echo "note: libosmesa6 not installed; renders fall back to matplotlib"
 
 dataset: install ## generate the four full datasets into data/ (1000 episodes each)
-	@echo 'make dataset: the generator lands with issue 3'
+	@# one file after another, each over all cores (workers=0); ARGS pass through (e.g. seed=1)
+	for d in fixed dynamic multi_fixed multi_dynamic; do \
+	  $(PY) -m arms dataset=$$d workers=0 overwrite=true $(ARGS) || exit 1; \
+	done
 
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
-	@echo 'make train: the training pipeline lands with issue 4'
+	$(PY) train.py $(ARGS)
 
 sweep: install ## the thesis tables 5.1-5.3 as Hydra multirun sweeps (SEEDS="range(10)")
-	@echo 'make sweep: the thesis sweeps land with issue 5'
+	@# local launcher, one job after another; SEEDS, ARGS (e.g. trainer=gpu) pass through
+	for t in table_5_1 table_5_2 table_5_3; do \
+	  $(PY) train.py -m experiment=$$t seed='$(or $(SEEDS),range(10))' $(ARGS) || exit 1; \
+	done
 
 report: install ## tables and figures from finished runs into reports/
-	@echo 'make report: the report lands with issue 5'
+	$(PY) -m structure_learning.report $(or $(RUNS),multirun outputs) --out reports
 
 demo: install gl ## the main job on a small embedded default: data, train, report (<10 min on 2 cores)
-	@echo 'make demo: the main job lands with issue 5'
+	$(PY) -m structure_learning.demo $(ARGS)
 
 test: install ## lint and the fast test suite (what .ci/run calls)
 	$(VENV)/bin/ruff check .

@@ -15,6 +15,13 @@ One file per setting. N episodes, T frames, K_max keypoints, E_max links:
     splits/<split>/<train|val|test>  int64 [*]  episode indices
     attrs: schema_version, config (YAML), versions (YAML)
 
+The generator also writes (extra arrays, read like the others; see docs/dataset.md):
+
+    link_type        int8    [N, E_max]     codes into attrs['link_types']; -1 in padding
+    ik_error         float32 [N]            largest tip tracking error (m)
+    loop_residual    float32 [N]            largest loop-closure gap (m)
+    joint_range_min  float32 [N]            smallest hinge range of motion (rad)
+
 `structure_learning` reads files only through this module.
 """
 
@@ -127,6 +134,9 @@ def write_episodes(
             for key, value in episodes.attrs.items():
                 if key != "schema_version":
                     f.attrs[key] = value
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a dataset is for everyone to read
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

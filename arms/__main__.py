@@ -1,0 +1,143 @@
+"""Command line of the generator.
+
+    python -m arms dataset=fixed episodes_per_structure=5 out=PATH.h5   # generate (Hydra app)
+    python -m arms list                                                   # families
+    python -m arms merge SHARD.h5... out=PATH.h5 [overwrite=true]         # combine shards
+    python -m arms render PATH.h5 --episode I --out FILE.png|gif|mp4      # look at an episode
+
+Bad input gives one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+def _fail(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def list_families() -> list[str]:
+    """Lines `family/substructure n_links n_keypoints`, the families of the datasets first."""
+    from arms.families import REGISTRY
+
+    return [
+        f"{f.name}/{ee} {f.n_links} {f.n_keypoints(ee)}"
+        for f in REGISTRY.values()
+        for ee in f.end_effectors
+    ]
+
+
+def _merge(args: list[str]) -> None:
+    from arms.dataset import UserError, merge
+
+    shards = [a for a in args if "=" not in a]
+    opts = dict(a.split("=", 1) for a in args if "=" in a)
+    unknown = set(opts) - {"out", "overwrite"}
+    if unknown:
+        _fail(f"merge takes SHARDS... out=PATH.h5 [overwrite=true]; unknown: {', '.join(unknown)}")
+    if not shards or "out" not in opts:
+        _fail("usage: python -m arms merge SHARD.h5 [SHARD.h5 ...] out=PATH.h5")
+    try:
+        path = merge(
+            shards, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true"
+        )
+    except UserError as err:
+        _fail(str(err))
+    print(path)
+
+
+def _render(args: list[str]) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m arms render")
+    ap.add_argument("path")
+    ap.add_argument("--episode", type=int, default=0)
+    ap.add_argument("--out", required=True, help="FILE.png (4 frames), .gif or .mp4")
+    ap.add_argument("--frames", type=int, default=4, help="frames in a .png")
+    ap.add_argument("--size", type=int, default=480)
+    ap.add_argument("--backend", choices=("auto", "mujoco", "matplotlib"), default="auto")
+    try:
+        ns = ap.parse_args(args)
+    except SystemExit as err:
+        sys.exit(2 if err.code else 0)
+    from arms.render import RenderError, render_episode
+
+    try:
+        out, backend = render_episode(
+            ns.path, ns.episode, ns.out, frames=ns.frames, size=ns.size, backend=ns.backend
+        )
+    except RenderError as err:
+        _fail(str(err))
+    print(f"{out} ({backend})")
+
+
+def _precheck(overrides: list[str]) -> None:
+    """Compose the config as Hydra will and validate it, so bad input fails in one line."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from arms.dataset import UserError, check_output, output_path, validate
+
+    names = sorted(p.stem for p in (CONF_DIR / "dataset").glob("*.yaml"))
+    for o in overrides:
+        if o.startswith("dataset=") and o.split("=", 1)[1] not in names:
+            _fail(f"unknown dataset '{o.split('=', 1)[1]}'; choose one of: {', '.join(names)}")
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose(config_name="arms", overrides=overrides)
+    except (HydraException, OmegaConfBaseException, ValueError) as err:
+        _fail(str(err).strip().splitlines()[0])
+    try:
+        validate(cfg)
+        check_output(output_path(cfg), bool(cfg.overwrite))
+    except UserError as err:
+        _fail(str(err))
+    except (TypeError, ValueError) as err:
+        _fail(f"bad value: {err}")
+
+
+def _hydra_app() -> None:
+    import hydra
+    from omegaconf import DictConfig
+
+    from arms.dataset import UserError, generate_dataset
+
+    @hydra.main(config_path="../conf", config_name="arms", version_base="1.3")
+    def app(cfg: DictConfig) -> None:
+        try:
+            path = generate_dataset(cfg)
+        except UserError as err:
+            _fail(str(err))
+        print(path)
+
+    app()
+
+
+def main() -> None:
+    args = sys.argv[1:]
+    if args and args[0] == "list":
+        try:
+            print("\n".join(list_families()))
+        except BrokenPipeError:  # `python -m arms list | head`
+            sys.stderr.close()
+        return
+    if args and args[0] == "merge":
+        _merge(args[1:])
+        return
+    if args and args[0] == "render":
+        _render(args[1:])
+        return
+    flags = [a for a in args if a.startswith("-")]
+    if not flags:  # a plain run (no --multirun, --help, --cfg): check the input first
+        _precheck([a for a in args if not a.startswith("hydra")])
+    _hydra_app()
+
+
+if __name__ == "__main__":
+    main()

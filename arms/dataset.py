@@ -1,0 +1,516 @@
+"""Datasets: the plan of episodes, their generation over cores and shards, splits, merge.
+
+`generate_dataset(cfg)` writes one HDF5 file (see `arms.schema`). Episode i of a config is
+always the same: its scene and seed come from the plan (config and seed alone), and its arrays
+from `arms.episodes.generate`, whatever the worker count, chunking or sharding. Finished chunks
+are kept in `.<out>.parts/` until the file is written, so a killed run resumes where it was.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import multiprocessing as mp
+import os
+import shutil
+import sys
+import tempfile
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from arms.episodes import Episode, Settings, Task, generate, parse_substructure, scene_names
+from arms.families import (
+    LINK_TYPES,
+    REGISTRY,
+    blueprint,
+    draw_dimensions,
+    family_from_config,
+    get_family,
+)
+from arms.graphs import find_isomorphic_pair
+from arms.schema import Episodes, read_episodes, write_episodes
+
+#: config keys that change how a file is made, never what is in it
+RUN_KEYS = (
+    "out",
+    "overwrite",
+    "workers",
+    "shard",
+    "chunk_size",
+    "batch",
+    "progress",
+    "paths",
+    "hydra",
+)
+
+
+class UserError(ValueError):
+    """Bad input; the message is one line for people (the CLI exits with code 2)."""
+
+
+# --------------------------------------------------------------------------------------------
+# config
+
+
+def content_config(cfg: DictConfig | dict) -> dict:
+    """The part of the config that determines the file's content (stored in attrs['config'])."""
+    d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    return {k: v for k, v in d.items() if k not in RUN_KEYS}
+
+
+def register_extra_families(cfg) -> None:
+    for name, entry in (cfg["dataset"].get("extra_families") or {}).items():
+        try:
+            REGISTRY[name] = family_from_config(name, dict(entry))
+        except (KeyError, ValueError, TypeError) as err:
+            raise UserError(f"dataset.extra_families.{name}: {err}") from None
+
+
+def validate(cfg) -> None:
+    """Raise UserError (one line) on impossible values."""
+    ds = cfg["dataset"]
+    register_extra_families(cfg)
+    if int(cfg["T"]) < 16:
+        raise UserError(f"T={cfg['T']} is too short; an episode needs at least 16 frames")
+    if int(cfg["episodes_per_structure"]) < 1:
+        raise UserError(
+            f"episodes_per_structure={cfg['episodes_per_structure']}; it must be at least 1"
+        )
+    lo, hi = float(cfg["link_length"]["min"]), float(cfg["link_length"]["max"])
+    if lo <= 0 or hi <= 0:
+        raise UserError(f"link_length min={lo} max={hi}: link lengths must be positive")
+    if hi < lo:
+        raise UserError(f"link_length max={hi} is below min={lo}")
+    if float(cfg["fps"]) <= 0:
+        raise UserError(f"fps={cfg['fps']} must be positive")
+    if int(cfg.get("workers", 0)) < 0:
+        raise UserError(f"workers={cfg['workers']} must be 0 (all cores) or more")
+    if int(cfg.get("chunk_size", 100)) < 1 or int(cfg.get("batch", 100)) < 1:
+        raise UserError("chunk_size and batch must be at least 1")
+    if float(cfg["min_joint_range"]) < 0 or float(cfg["max_ik_error"]) <= 0:
+        raise UserError("min_joint_range must be >= 0 and max_ik_error > 0")
+    if ds["kinematics"] not in ("fixed", "dynamic"):
+        raise UserError(f"dataset.kinematics='{ds['kinematics']}'; use fixed or dynamic")
+    if int(ds["n_objects"]) < 1:
+        raise UserError(f"dataset.n_objects={ds['n_objects']} must be at least 1")
+    if not ds["families"]:
+        raise UserError("dataset.families is empty")
+    for f in ds["families"]:
+        if f not in REGISTRY:
+            raise UserError(f"unknown family '{f}' in dataset.families; `python -m arms list`")
+    if cfg.get("shard") is not None:
+        parse_shard(cfg["shard"])
+
+
+def parse_shard(text) -> tuple[int, int]:
+    try:
+        i, n = (int(x) for x in str(text).split("/"))
+    except ValueError:
+        raise UserError(f"shard='{text}'; write it as I/N, e.g. shard=0/4") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise UserError(f"shard={text}: need 0 <= I < N")
+    return i, n
+
+
+def output_path(cfg) -> Path:
+    if cfg.get("out"):
+        return Path(str(cfg["out"]))
+    return Path(str(cfg["paths"]["data_dir"])) / f"{cfg['dataset']['name']}.h5"
+
+
+def check_output(path: Path, overwrite: bool) -> None:
+    if path.is_dir():
+        raise UserError(f"out={path} is a directory; give a file name ending in .h5")
+    if path.exists() and not overwrite:
+        raise UserError(f"{path} exists; pass overwrite=true to replace it")
+    try:  # root may write where os.access says yes and the kernel says no: try it
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".probe"):
+            pass
+    except OSError as err:
+        raise UserError(f"cannot write {path}: {err.strerror or err}") from None
+
+
+def settings(cfg) -> Settings:
+    ds = cfg["dataset"]
+    register_extra_families(cfg)
+    dyn = ds["kinematics"] == "dynamic"
+    nv, nz, ns = pad_sizes(list(ds["families"]), dyn)
+    NO = int(ds["n_objects"])
+    return Settings(
+        T=int(cfg["T"]),
+        fps=float(cfg["fps"]),
+        dynamic=dyn,
+        length_min=float(cfg["link_length"]["min"]),
+        length_max=float(cfg["link_length"]["max"]),
+        slide_amplitude=tuple(float(x) for x in cfg["slide_amplitude"]),
+        min_joint_range=float(cfg["min_joint_range"]),
+        max_ik_error=float(cfg["max_ik_error"]),
+        permute=bool(cfg["permute"]),
+        pad_dofs=NO * nv,
+        pad_free=nz,
+        pad_sites=NO * ns,
+    )
+
+
+def pad_sizes(families: list[str], dynamic: bool) -> tuple[int, int, int]:
+    """Most dofs, free hinges and sites of one arm over `families` (fixed by the config)."""
+    nv = nz = ns = 1
+    rng = np.random.default_rng(0)
+    for f in families:
+        fam = get_family(f)
+        for ee in fam.end_effectors:
+            bp = blueprint(fam, ee, draw_dimensions(fam, rng, 0.2, 0.4))
+            slides = sum(1 for b in bp.bodies if b.slide) if dynamic else 0
+            nv = max(nv, len(bp.hinges) + slides)
+            nz = max(nz, len(bp.free_hinges))
+            ns = max(ns, sum(len(b.sites) for b in bp.bodies))
+    return nv, nz, ns
+
+
+# --------------------------------------------------------------------------------------------
+# plan and splits
+
+
+def _tag(name: str) -> int:
+    return zlib.crc32(name.encode())
+
+
+def groups(cfg) -> tuple[list[str], list[str]]:
+    """(train families, test families) of the 'unseen' split."""
+    test_links = set(int(x) for x in cfg["dataset"].get("unseen_test_links") or [])
+    fams = list(cfg["dataset"]["families"])
+    test = [f for f in fams if get_family(f).n_links in test_links]
+    return [f for f in fams if f not in test], test
+
+
+def plan(cfg) -> list[Task]:
+    """All episodes of a config, in file order: scene arms and per-episode seed."""
+    register_extra_families(cfg)
+    ds = cfg["dataset"]
+    seed, E, NO = int(cfg["seed"]), int(cfg["episodes_per_structure"]), int(ds["n_objects"])
+    rng = np.random.default_rng([seed, _tag(ds["name"]), 0])
+    train_f, test_f = groups(cfg)
+    scenes = []
+    for f in ds["families"]:
+        ees = get_family(f).end_effectors
+        group = test_f if f in test_f else train_f
+        for m in range(E):
+            arms = [(f, ees[m % len(ees)])]
+            for _ in range(NO - 1):  # the other arms: same group, so 'unseen' stays unseen
+                g = group[int(rng.integers(len(group)))]
+                gees = get_family(g).end_effectors
+                arms.append((g, gees[int(rng.integers(len(gees)))]))
+            scenes.append(tuple(arms))
+    order = rng.permutation(len(scenes))
+    ss = np.random.SeedSequence([seed, _tag(ds["name"]), 1])
+    seeds = (ss.generate_state(len(scenes), dtype=np.uint64) >> np.uint64(1)).astype(np.int64)
+    return [Task(i, scenes[j], int(seeds[i])) for i, j in enumerate(order)]
+
+
+def plan_sizes(tasks: list[Task]) -> tuple[int, int]:
+    """K_max and E_max of a plan (the padding of every file made from it)."""
+    k = e = 0
+    rng = np.random.default_rng(0)
+    cache: dict[tuple[str, str], tuple[int, int]] = {}
+    for t in tasks:
+        kk = ee = 0
+        for arm in t.arms:
+            if arm not in cache:
+                fam = get_family(arm[0])
+                bp = blueprint(fam, arm[1], draw_dimensions(fam, rng, 0.2, 0.4))
+                cache[arm] = (len(bp.keypoints), len(bp.edges))
+            kk += cache[arm][0]
+            ee += cache[arm][1]
+        k, e = max(k, kk), max(e, ee)
+    return k, e
+
+
+def make_splits(cfg, structures: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+    """'seen' (per family: test, val, train) and 'unseen' (test on the test-group families)."""
+    ds = cfg["dataset"]
+    rng = np.random.default_rng([int(cfg["seed"]), _tag(ds["name"]), 2])
+    n_test = int(ds.get("seen_test_per_structure", 15))
+    val_frac = float(ds.get("val_fraction", 0.1))
+    fams = list(ds["families"])
+
+    def carve(idx: np.ndarray, n_out: int) -> tuple[np.ndarray, np.ndarray]:
+        idx = rng.permutation(idx)
+        return idx[:n_out], idx[n_out:]
+
+    def n_val(n: int) -> int:
+        return min(n - 1, max(1, round(val_frac * n))) if n >= 2 else 0
+
+    seen = {"train": [], "val": [], "test": []}
+    for f in fams:
+        idx = np.flatnonzero(structures == f)
+        k = min(n_test, max(1, round(len(idx) * 0.12))) if len(idx) >= 3 else 0
+        test, rest = carve(idx, k)
+        val, train = carve(rest, n_val(len(rest)))
+        seen["test"].append(test)
+        seen["val"].append(val)
+        seen["train"].append(train)
+    splits = {"seen": {p: np.sort(np.concatenate(v)).astype(np.int64) for p, v in seen.items()}}
+    train_f, test_f = groups(cfg)
+    if test_f and train_f:
+        un = {"train": [], "val": [], "test": []}
+        for f in fams:
+            idx = np.flatnonzero(structures == f)
+            if f in test_f:
+                un["test"].append(idx)
+            else:
+                val, train = carve(idx, n_val(len(idx)))
+                un["val"].append(val)
+                un["train"].append(train)
+        splits["unseen"] = {p: np.sort(np.concatenate(v)).astype(np.int64) for p, v in un.items()}
+    return splits
+
+
+def check_unseen(arrays: dict, splits: dict) -> None:
+    """No test graph of 'unseen' may be isomorphic to a training graph (raises otherwise)."""
+    if "unseen" not in splits:
+        return
+    pair = find_isomorphic_pair(
+        arrays["adjacency"],
+        arrays["n_keypoints"],
+        splits["unseen"]["train"],
+        splits["unseen"]["test"],
+    )
+    if pair is not None:
+        raise RuntimeError(f"unseen split broken: test episode {pair[1]} ~ train episode {pair[0]}")
+
+
+# --------------------------------------------------------------------------------------------
+# arrays
+
+
+def pack(episodes: list[Episode], K: int, E: int, T: int) -> dict[str, np.ndarray]:
+    """Padded schema arrays of a list of episodes."""
+    n = len(episodes)
+    a = {
+        "keypoints": np.full((n, T, K, 2), np.nan, dtype=np.float32),
+        "adjacency": np.zeros((n, K, K), dtype=np.uint8),
+        "n_keypoints": np.zeros(n, dtype=np.int16),
+        "object_id": np.full((n, K), -1, dtype=np.int16),
+        "structure": np.array([e.structure for e in episodes], dtype=object),
+        "substructure": np.array([e.substructure for e in episodes], dtype=object),
+        "n_links": np.array([e.n_links for e in episodes], dtype=np.int16),
+        "links": np.full((n, E, 2), -1, dtype=np.int16),
+        "link_type": np.full((n, E), -1, dtype=np.int8),
+        "link_length": np.full((n, T, E), np.nan, dtype=np.float32),
+        "seed": np.array([e.seed for e in episodes], dtype=np.int64),
+        "ik_error": np.array([e.ik_error for e in episodes], dtype=np.float32),
+        "loop_residual": np.array([e.loop_residual for e in episodes], dtype=np.float32),
+        "joint_range_min": np.array([e.joint_range_min for e in episodes], dtype=np.float32),
+    }
+    for i, e in enumerate(episodes):
+        k, m = e.keypoints.shape[1], len(e.links)
+        a["keypoints"][i, :, :k] = e.keypoints
+        a["adjacency"][i, :k, :k] = e.adjacency
+        a["n_keypoints"][i] = k
+        a["object_id"][i, :k] = e.object_id
+        a["links"][i, :m] = e.links
+        a["link_type"][i, :m] = e.link_type
+        a["link_length"][i, :, :m] = e.link_length
+    return a
+
+
+def _concat(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts], axis=0) for k in parts[0]}
+
+
+def versions() -> dict[str, str]:
+    import h5py
+    import mujoco
+
+    try:
+        pkg = importlib.metadata.version("structure-learning")
+    except importlib.metadata.PackageNotFoundError:
+        pkg = "unknown"
+    return {
+        "arms": pkg,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "h5py": h5py.__version__,
+    }
+
+
+def file_attrs(cfg) -> dict[str, str]:
+    ds = cfg["dataset"]
+    fams = {}
+    for f in ds["families"]:
+        fam = get_family(f)
+        fams[f] = {
+            "n_links": fam.n_links,
+            "keypoints": {e: fam.n_keypoints(e) for e in fam.end_effectors},
+        }
+    return {
+        "config": yaml.safe_dump(content_config(cfg), sort_keys=True),
+        "versions": yaml.safe_dump(versions(), sort_keys=True),
+        "families": yaml.safe_dump(fams, sort_keys=True),
+        "setting": str(ds["name"]),
+        "link_types": yaml.safe_dump(list(LINK_TYPES)),
+        "fps": float(cfg["fps"]),
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# generation
+
+
+@dataclass
+class _Job:
+    settings: Settings
+    tasks: list[Task]
+    K: int
+    E: int
+    families: dict  # extra families to register in the worker
+    batch: int = 100
+
+
+def _run_job(job: _Job) -> dict[str, np.ndarray]:
+    for name, fam in job.families.items():
+        REGISTRY.setdefault(name, fam)
+    return pack(generate(job.tasks, job.settings, batch=job.batch), job.K, job.E, job.settings.T)
+
+
+def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, **{k: (v.astype(str) if v.dtype == object else v) for k, v in arrays.items()})
+    os.replace(tmp, path)
+
+
+def _load_npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as z:
+        return {k: (z[k].astype(object) if z[k].dtype.kind == "U" else z[k]) for k in z.files}
+
+
+def generate_dataset(cfg, *, quiet: bool = False) -> Path:
+    """Generate the file of `cfg` (a composed generator config); returns its path."""
+    validate(cfg)
+    out = output_path(cfg)
+    check_output(out, bool(cfg.get("overwrite", False)))
+    st = settings(cfg)
+    tasks = plan(cfg)
+    K, E = plan_sizes(tasks)
+    N = len(tasks)
+    shard = parse_shard(cfg["shard"]) if cfg.get("shard") is not None else None
+    lo, hi = (0, N) if shard is None else (shard[0] * N // shard[1], (shard[0] + 1) * N // shard[1])
+    size = int(cfg.get("chunk_size", 100))
+    starts = list(range(lo, hi, size))
+
+    # resumable: finished chunks wait in a folder tied to this exact content and range
+    key = hashlib.sha256(
+        (yaml.safe_dump(content_config(cfg), sort_keys=True) + f"{lo}:{hi}:{size}").encode()
+    ).hexdigest()[:16]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    parts_dir = out.with_name(f".{out.name}.parts")
+    key_file = parts_dir / "key"
+    if parts_dir.exists() and (not key_file.exists() or key_file.read_text() != key):
+        shutil.rmtree(parts_dir, ignore_errors=True)  # another config or range: start afresh
+    parts_dir.mkdir(exist_ok=True)
+    (parts_dir / "key").write_text(key)
+    for stale in out.parent.glob(f".{out.name}.*.tmp"):  # left by a writer that was killed
+        stale.unlink(missing_ok=True)
+
+    todo = [s for s in starts if not (parts_dir / f"c{s:08d}.npz").exists()]
+    extra = {n: REGISTRY[n] for n in (cfg["dataset"].get("extra_families") or {})}
+    batch = int(cfg.get("batch", 100))
+    jobs = [_Job(st, tasks[s : min(s + size, hi)], K, E, extra, batch) for s in todo]
+    workers = int(cfg.get("workers", 0)) or os.cpu_count() or 1
+    workers = min(workers, max(1, len(jobs)))
+    show = bool(cfg.get("progress", True)) and not quiet
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=hi - lo,
+        initial=(hi - lo) - sum(len(j.tasks) for j in jobs),
+        desc=f"arms {cfg['dataset']['name']}",
+        unit="ep",
+        disable=not show,
+        file=sys.stderr,
+    )
+    if workers == 1:
+        results = map(_run_job, jobs)
+        pool = None
+    else:
+        pool = mp.get_context("fork").Pool(workers)
+        results = pool.imap(_run_job, jobs)
+    try:
+        for s, arrays in zip(todo, results):
+            _save_npz(parts_dir / f"c{s:08d}.npz", arrays)
+            bar.update(len(arrays["seed"]))
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+        bar.close()
+
+    arrays = _concat([_load_npz(parts_dir / f"c{s:08d}.npz") for s in starts])
+    attrs = file_attrs(cfg)
+    if shard is None:
+        splits = make_splits(cfg, arrays["structure"])
+        check_unseen(arrays, splits)
+    else:
+        splits = {}
+        attrs.update(shard=f"{shard[0]}/{shard[1]}", episode_start=lo, episodes_total=N)
+    write_episodes(out, Episodes(arrays=arrays, splits=splits, attrs=attrs), overwrite=True)
+    shutil.rmtree(parts_dir, ignore_errors=True)
+    return out
+
+
+def merge(shards: list[str], out: str, overwrite: bool = False) -> Path:
+    """Combine shard files into one file equal to a single run of the same config."""
+    outp = Path(out)
+    check_output(outp, overwrite)
+    parts = []
+    for s in shards:
+        try:
+            ep = read_episodes(s)
+        except (FileNotFoundError, ValueError) as err:
+            raise UserError(str(err)) from None
+        if "shard" not in ep.attrs:
+            raise UserError(f"{s} is not a shard (it has no 'shard' attribute)")
+        parts.append(ep)
+    configs = {str(p.attrs["config"]) for p in parts}
+    if len(configs) != 1:
+        raise UserError("the shards were made from different configs; they cannot be merged")
+    parts.sort(key=lambda p: int(p.attrs["episode_start"]))
+    total = int(parts[0].attrs["episodes_total"])
+    pos = 0
+    for p in parts:
+        if int(p.attrs["episode_start"]) != pos:
+            raise UserError(
+                f"shards do not cover episodes {pos}.. contiguously (missing or repeated)"
+            )
+        pos += len(p)
+    if pos != total:
+        raise UserError(f"the shards hold {pos} of {total} episodes; some shard is missing")
+    cfg = yaml.safe_load(next(iter(configs)))
+    register_extra_families(cfg)
+    arrays = _concat([p.arrays for p in parts])
+    splits = make_splits(cfg, arrays["structure"])
+    check_unseen(arrays, splits)
+    attrs = {
+        k: v
+        for k, v in parts[0].attrs.items()
+        if k not in ("shard", "episode_start", "episodes_total", "schema_version")
+    }
+    return write_episodes(outp, Episodes(arrays=arrays, splits=splits, attrs=attrs), overwrite=True)
+
+
+def regenerate(path: str | os.PathLike, index: int) -> Episode:
+    """Episode `index` of a file, made again alone from its stored seed and the file's config."""
+    ep = read_episodes(path)
+    cfg = yaml.safe_load(str(ep.attrs["config"]))
+    register_extra_families(cfg)
+    arms = parse_substructure(str(ep["structure"][index]), str(ep["substructure"][index]))
+    task = Task(index, arms, int(ep["seed"][index]))
+    assert scene_names(arms) == (ep["structure"][index], ep["substructure"][index])
+    return generate([task], settings(cfg))[0]

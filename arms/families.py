@@ -1,0 +1,392 @@
+"""Structure families: declarative descriptions of planar arms, and the blueprints built from them.
+
+A `Family` names a spine of `n_links` serial links (base keypoint j0 ... tip keypoint jn) and the
+features laid on it: parallelogram loops on links, side links at joints, triangulated (truss)
+links. Its sub-structures are the end-effector variants in `END_EFFECTORS`. `blueprint()` turns
+a family, a sub-structure and drawn dimensions into a `Blueprint`: bodies, joints, sites
+(keypoints) and the keypoint graph, in the arm's own frame with every hinge at zero.
+
+Adding a family is one `register(Family(...))` call, or one entry under `extra_families` in a
+dataset config (see `family_from_config`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+#: end-effector variants: extra keypoints at the tip (see `_end_effector`).
+END_EFFECTORS = ("tip", "fork", "triangle", "tbar")
+#: kinds of link, in the order of their codes in the `link_type` array of a dataset file.
+LINK_TYPES = ("arm", "loop", "branch", "truss", "end_effector")
+#: extra keypoints each end effector adds.
+EE_KEYPOINTS = {"tip": 0, "fork": 2, "triangle": 2, "tbar": 3}
+
+
+@dataclass(frozen=True)
+class Family:
+    """A structure family: the spine and its features; sub-structures are end effectors.
+
+    parallelograms: links (1-based) closed into a parallelogram four-bar by a `connect` equality.
+    branches: (joint, count) pairs: `count` hinged side links at spine joint j<joint>.
+    trusses: links (1-based) triangulated by an apex keypoint (a rigid triangle when fixed).
+    """
+
+    name: str
+    n_links: int
+    parallelograms: tuple[int, ...] = ()
+    branches: tuple[tuple[int, int], ...] = ()
+    trusses: tuple[int, ...] = ()
+    end_effectors: tuple[str, ...] = END_EFFECTORS
+
+    def __post_init__(self) -> None:
+        if self.n_links < 1:
+            raise ValueError(f"family {self.name}: n_links must be >= 1, got {self.n_links}")
+        for i in (*self.parallelograms, *self.trusses):
+            if not 1 <= i <= self.n_links:
+                raise ValueError(f"family {self.name}: link {i} is not in 1..{self.n_links}")
+        for j, c in self.branches:
+            if not 1 <= j <= self.n_links - 1 or c < 1:
+                raise ValueError(f"family {self.name}: branch ({j}, {c}) needs 1 <= joint < n")
+        for e in self.end_effectors:
+            if e not in END_EFFECTORS:
+                raise ValueError(f"family {self.name}: unknown end effector '{e}'")
+
+    def n_keypoints(self, ee: str) -> int:
+        return (
+            self.n_links
+            + 1
+            + 2 * len(self.parallelograms)
+            + sum(c for _, c in self.branches)
+            + len(self.trusses)
+            + EE_KEYPOINTS[ee]
+        )
+
+
+REGISTRY: dict[str, Family] = {}
+
+
+def register(family: Family) -> Family:
+    """Add `family` to the registry (a new family is one call of this)."""
+    REGISTRY[family.name] = family
+    return family
+
+
+# The eight families of the datasets: seven on 3- and 4-link arms, one on 5-link arms.
+register(Family("chain3", 3))
+register(Family("chain4", 4))
+register(Family("parallel3", 3, parallelograms=(2,)))
+register(Family("parallel4", 4, parallelograms=(3,)))
+register(Family("branch3", 3, branches=((1, 1),)))
+register(Family("branch4", 4, branches=((2, 2),)))
+register(Family("truss4", 4, trusses=(1, 3)))
+register(Family("parallel5", 5, parallelograms=(2,)))
+# More 5-link families, and long chains for scaling studies (6 to 12 links).
+register(Family("chain5", 5))
+register(Family("branch5", 5, branches=((2, 1), (4, 1))))
+register(Family("truss5", 5, trusses=(2, 4)))
+for _n in range(6, 13):
+    register(Family(f"chain{_n}", _n))
+
+
+def family_from_config(name: str, entry: dict) -> Family:
+    """A family from a config entry such as `{n_links: 6, parallelograms: [2], branches: [[3, 1]]}`."""
+    return Family(
+        name=name,
+        n_links=int(entry["n_links"]),
+        parallelograms=tuple(int(i) for i in entry.get("parallelograms", ())),
+        branches=tuple((int(j), int(c)) for j, c in entry.get("branches", ())),
+        trusses=tuple(int(i) for i in entry.get("trusses", ())),
+        end_effectors=tuple(entry.get("end_effectors", END_EFFECTORS)),
+    )
+
+
+def get_family(name: str) -> Family:
+    if name not in REGISTRY:
+        raise KeyError(f"unknown structure family '{name}'; `python -m arms list` shows them")
+    return REGISTRY[name]
+
+
+# --------------------------------------------------------------------------------------------
+# Blueprints
+
+
+@dataclass
+class BodySpec:
+    """One rigid body, placed in its parent's frame; joints act at its origin.
+
+    hinge: name of its z-axis hinge (or None); slide: name of the slide variable that moves its
+    origin along its own x axis (used only for dynamic-length arms).
+    """
+
+    name: str
+    parent: str | None  # None: the arm's root, attached to the scene
+    pos: tuple[float, float]
+    angle: float = 0.0
+    hinge: str | None = None
+    slide: str | None = None
+    sites: dict[str, tuple[float, float]] = field(default_factory=dict)
+    segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
+
+
+@dataclass
+class Blueprint:
+    """A planar arm: bodies in tree order, keypoints (site names) and the keypoint graph.
+
+    couplings: hinge -> {independent hinge: coefficient}; a coupled hinge follows a linear
+    combination of independent ones (this is what holds a parallelogram closed exactly).
+    loops: pairs of sites held together by `connect` equality constraints.
+    spine: indices into `edges` of the n_links arm links, base to tip.
+    edge_types: code (index into LINK_TYPES) of each edge.
+    """
+
+    family: str
+    substructure: str
+    n_links: int
+    bodies: list[BodySpec]
+    keypoints: list[str]
+    edges: list[tuple[int, int]]
+    spine: list[int]
+    tip: str
+    loops: list[tuple[str, str]]
+    couplings: dict[str, dict[str, float]]
+    slides: list[str]  # slide variables s1..sn, one per spine link
+    reach: float  # sum of the spine link lengths
+    edge_types: list[int] = field(default_factory=list)
+
+    @cached_property
+    def hinges(self) -> list[str]:
+        return [b.hinge for b in self.bodies if b.hinge]
+
+    @cached_property
+    def free_hinges(self) -> list[str]:
+        """Independent hinge variables, the unknowns of IK."""
+        return [h for h in self.hinges if h not in self.couplings]
+
+    def adjacency(self) -> np.ndarray:
+        k = len(self.keypoints)
+        a = np.zeros((k, k), dtype=np.uint8)
+        for i, j in self.edges:
+            a[i, j] = a[j, i] = 1
+        return a
+
+
+@dataclass
+class Dimensions:
+    """Drawn sizes of one arm (metres, radians)."""
+
+    lengths: np.ndarray  # [n_links] spine link lengths
+    bracket: dict[int, tuple[float, float]]  # parallelogram link -> offset of the bar pivot
+    side: dict[tuple[int, int], tuple[float, float]]  # (joint, m) -> (length, angle)
+    apex: dict[int, tuple[float, float]]  # truss link -> apex (along, across) / link length
+    ee_size: float
+    ee_angle: float
+
+
+def draw_dimensions(
+    family: Family, rng: np.random.Generator, length_min: float, length_max: float
+) -> Dimensions:
+    """Random sizes for `family`; spine links uniform in [length_min, length_max]."""
+    n = family.n_links
+    lengths = rng.uniform(length_min, length_max, size=n)
+    bracket = {}
+    for i in family.parallelograms:
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        bracket[i] = (-rng.uniform(0.0, 0.15), side * rng.uniform(0.4, 0.55))
+    side_links = {}
+    for j, c in family.branches:
+        for m in range(c):
+            sign = 1.0 if m % 2 == 0 else -1.0
+            if c == 1 and rng.random() < 0.5:
+                sign = -sign
+            side_links[(j, m)] = (rng.uniform(0.45, 0.7), sign * rng.uniform(0.8, 1.5))
+    apex = {}
+    for i in family.trusses:
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        apex[i] = (rng.uniform(0.35, 0.65), side * rng.uniform(0.25, 0.4))
+    return Dimensions(
+        lengths=lengths,
+        bracket=bracket,
+        side=side_links,
+        apex=apex,
+        ee_size=rng.uniform(0.4, 0.55),
+        ee_angle=rng.uniform(0.4, 0.7),
+    )
+
+
+def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
+    """The arm of `family` with end effector `ee` and sizes `dims`, all hinges at zero.
+
+    Body tree: base -> l1 (hinge h1) -> n1 (slide s1) -> l2 (hinge h2) -> n2 ... -> ln -> nn.
+    Link k runs from keypoint j(k-1) (origin of l<k>) to jk (origin of node n<k>).
+    """
+    if ee not in family.end_effectors:
+        raise KeyError(f"family {family.name} has no sub-structure '{ee}'")
+    n = family.n_links
+    L = [float(x) for x in dims.lengths]
+    bodies: list[BodySpec] = []
+    keypoints: list[str] = []
+    edges: list[tuple[int, int]] = []
+    couplings: dict[str, dict[str, float]] = {}
+    loops: list[tuple[str, str]] = []
+    edge_types: list[int] = []
+    kind = ["arm"]  # the kind of the edges being added
+
+    index: dict[str, int] = {}
+
+    def kp(name: str) -> int:
+        index[name] = len(keypoints)
+        keypoints.append(name)
+        return index[name]
+
+    def edge(a: str, b: str) -> int:
+        edges.append((index[a], index[b]))
+        edge_types.append(LINK_TYPES.index(kind[0]))
+        return len(edges) - 1
+
+    node = {0: "base"}
+    bodies.append(BodySpec("base", None, (0.0, 0.0), sites={"j0": (0.0, 0.0)}))
+    kp("j0")
+    spine = []
+    for k in range(1, n + 1):
+        bodies.append(
+            BodySpec(
+                f"l{k}", node[k - 1], (0.0, 0.0), hinge=f"h{k}", segments=[((0, 0), (L[k - 1], 0))]
+            )
+        )
+        bodies.append(
+            BodySpec(f"n{k}", f"l{k}", (L[k - 1], 0.0), slide=f"s{k}", sites={f"j{k}": (0.0, 0.0)})
+        )
+        node[k] = f"n{k}"
+        kp(f"j{k}")
+        spine.append(edge(f"j{k - 1}", f"j{k}"))
+
+    kind[0] = "loop"
+    for i in family.parallelograms:
+        # Bar pivot p on the node at j(i-1); the bar, as long as link i, ends at c, which a
+        # coupler hinged at ji holds by a connect equality. Hinges coupled: bar = h_i,
+        # coupler = -h_i, so the coupler stays parallel to the parent and the loop stays closed.
+        ux, uy = dims.bracket[i][0] * L[i - 1], dims.bracket[i][1] * L[i - 1]
+        parent = node[i - 1]
+        pb = next(b for b in bodies if b.name == parent)
+        pb.sites[f"p{i}"] = (ux, uy)
+        pb.segments.append(((0.0, 0.0), (ux, uy)))
+        bodies.append(
+            BodySpec(
+                f"bar{i}", parent, (ux, uy), hinge=f"hb{i}", segments=[((0, 0), (L[i - 1], 0))]
+            )
+        )
+        bodies.append(
+            BodySpec(f"barn{i}", f"bar{i}", (L[i - 1], 0.0), slide=f"s{i}", sites={f"c{i}": (0, 0)})
+        )
+        bodies.append(
+            BodySpec(
+                f"cpl{i}",
+                node[i],
+                (0.0, 0.0),
+                hinge=f"hc{i}",
+                sites={f"cc{i}": (ux, uy)},
+                segments=[((0.0, 0.0), (ux, uy))],
+            )
+        )
+        couplings[f"hb{i}"] = {f"h{i}": 1.0}
+        couplings[f"hc{i}"] = {f"h{i}": -1.0}
+        loops.append((f"c{i}", f"cc{i}"))
+        kp(f"p{i}")
+        kp(f"c{i}")
+        edge(f"j{i - 1}", f"p{i}")
+        edge(f"p{i}", f"c{i}")
+        edge(f"j{i}", f"c{i}")
+
+    kind[0] = "branch"
+    for j, c in family.branches:
+        for m in range(c):
+            length, angle = dims.side[(j, m)]
+            ls = length * L[j - 1]
+            name = f"b{j}_{m}"
+            bodies.append(
+                BodySpec(
+                    f"side{j}_{m}",
+                    node[j],
+                    (0.0, 0.0),
+                    angle=angle,
+                    hinge=f"hs{j}_{m}",
+                    sites={name: (ls, 0.0)},
+                    segments=[((0, 0), (ls, 0))],
+                )
+            )
+            kp(name)
+            edge(f"j{j}", name)
+
+    kind[0] = "truss"
+    for i in family.trusses:
+        along, across = dims.apex[i]
+        lb = next(b for b in bodies if b.name == f"l{i}")
+        pos = (along * L[i - 1], across * L[i - 1])
+        lb.sites[f"a{i}"] = pos
+        lb.segments += [((0.0, 0.0), pos), (pos, (L[i - 1], 0.0))]
+        kp(f"a{i}")
+        edge(f"j{i - 1}", f"a{i}")
+        edge(f"a{i}", f"j{i}")
+
+    kind[0] = "end_effector"
+    _end_effector(bodies, node[n], f"j{n}", ee, dims.ee_size * L[n - 1], dims.ee_angle, kp, edge)
+
+    return Blueprint(
+        family=family.name,
+        substructure=ee,
+        n_links=n,
+        bodies=bodies,
+        keypoints=keypoints,
+        edges=edges,
+        spine=spine,
+        tip=f"j{n}",
+        loops=loops,
+        couplings=couplings,
+        slides=[f"s{k}" for k in range(1, n + 1)],
+        reach=float(sum(L)),
+        edge_types=edge_types,
+    )
+
+
+def _end_effector(bodies, tip_body, tip, ee, size, angle, kp, edge) -> None:
+    tb = next(b for b in bodies if b.name == tip_body)
+    if ee == "tip":
+        return
+    if ee == "fork":  # two hinged fingers: a gripper that opens and closes
+        for m, sign in enumerate((1.0, -1.0)):
+            name = f"f{m + 1}"
+            bodies.append(
+                BodySpec(
+                    f"finger{m + 1}",
+                    tip_body,
+                    (0.0, 0.0),
+                    angle=sign * angle,
+                    hinge=f"hf{m + 1}",
+                    sites={name: (size, 0.0)},
+                    segments=[((0, 0), (size, 0))],
+                )
+            )
+            kp(name)
+            edge(tip, name)
+    elif ee == "triangle":  # a closed rigid triangle
+        for m, sign in enumerate((1.0, -1.0)):
+            p = (size * math.cos(angle), sign * size * math.sin(angle))
+            tb.sites[f"e{m + 1}"] = p
+            tb.segments.append(((0.0, 0.0), p))
+            kp(f"e{m + 1}")
+            edge(tip, f"e{m + 1}")
+        tb.segments.append((tb.sites["e1"], tb.sites["e2"]))
+        edge("e1", "e2")
+    elif ee == "tbar":  # a stem and a cross bar
+        w = 0.8 * size
+        tb.sites.update({"tc": (size, 0.0), "tl": (size, w), "tr": (size, -w)})
+        tb.segments += [((0.0, 0.0), (size, 0.0)), ((size, w), (size, -w))]
+        for name in ("tc", "tl", "tr"):
+            kp(name)
+        edge(tip, "tc")
+        edge("tc", "tl")
+        edge("tc", "tr")

@@ -1,0 +1,82 @@
+"""Smooth random signals of an episode: end-effector path, posture references, link slides.
+
+Frequencies are in cycles per episode, so the shape of the motion does not depend on T.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _phase(T: int) -> np.ndarray:
+    return np.arange(T) / (T - 1)
+
+
+def _waves(rng: np.random.Generator, T: int, amp, cycles, n: int = 2, count: int = 1):
+    """`count` signals [T, count], each a sum of `n` sines that starts at zero.
+
+    amp, cycles: (low, high) bounds of the amplitude and of the cycles per episode, scalars or
+    arrays [count] (one pair per signal).
+    """
+    u = rng.random((4, n, count))
+    lo, hi = (np.asarray(x, dtype=float) for x in amp)
+    a = (lo + (hi - lo) * u[0]) * np.where(u[1] < 0.5, -1.0, 1.0)
+    clo, chi = (np.asarray(x, dtype=float) for x in cycles)
+    f = clo + (chi - clo) * u[2]
+    phi = 2 * np.pi * u[3]
+    arg = (2 * np.pi * f) * _phase(T)[:, None, None] + phi
+    return (a * (np.sin(arg) - np.sin(phi))).sum(axis=1)
+
+
+def motion(
+    rng: np.random.Generator,
+    T: int,
+    base: np.ndarray,
+    tip0: np.ndarray,
+    reach: float,
+    band: tuple[float, float],
+    z0: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The end-effector path [T, 2] and the posture reference [T, nz] of one arm, in one draw.
+
+    Path: polar about the base, starting at `tip0`; the radius passes a random signal (two
+    sines, amplitude 0.6-1.4, 0.5-1.5 cycles) through a logistic squashing into the annulus
+    `band` * reach (so it never leaves it), the angle is two slow sines (0.4-0.9 rad, 0.4-1.2
+    cycles). Posture: z0 plus two sines per free hinge (0.45-0.75 rad each, 0.6-1.5 cycles).
+    """
+    nz = len(z0)
+    amp_lo = np.r_[0.6, 0.4, np.full(nz, 0.45)]
+    amp_hi = np.r_[1.4, 0.9, np.full(nz, 0.75)]
+    cyc_lo = np.r_[0.5, 0.4, np.full(nz, 0.6)]
+    cyc_hi = np.r_[1.5, 1.2, np.full(nz, 1.5)]
+    w = _waves(rng, T, (amp_lo, amp_hi), (cyc_lo, cyc_hi), n=2, count=nz + 2)
+    dx, dy = float(tip0[0] - base[0]), float(tip0[1] - base[1])
+    r0, th0 = math.hypot(dx, dy), math.atan2(dy, dx)
+    lo, hi = band[0] * reach, band[1] * reach
+    x = min(max((r0 - lo) / (hi - lo), 1e-3), 1 - 1e-3)
+    r = lo + (hi - lo) / (1.0 + np.exp(-(math.log(x / (1 - x)) + w[:, 0])))
+    th = th0 + w[:, 1]
+    path = np.empty((T, 2))
+    path[:, 0] = base[0] + r * np.cos(th)
+    path[:, 1] = base[1] + r * np.sin(th)
+    return path, z0[None, :] + w[:, 2:]
+
+
+def slide_schedule(
+    rng: np.random.Generator, T: int, lengths: np.ndarray, amplitude: tuple[float, float]
+) -> np.ndarray:
+    """Length changes [T, n] of the n spine links, periodic, summing to zero at every frame.
+
+    Equal amplitudes, phases spread evenly round the circle (in random order): the sines of n
+    evenly spaced phases sum to zero, so the arm's total length stays constant.
+    """
+    n = len(lengths)
+    c = rng.uniform(*amplitude) * float(np.max(lengths))
+    f = rng.uniform(1.0, 2.0)
+    phi = rng.uniform(0, 2 * np.pi)
+    order = rng.permutation(n)
+    s = _phase(T)
+    ds = c * np.sin(2 * np.pi * f * s[:, None] + phi + 2 * np.pi * order[None, :] / n)
+    return ds - ds.mean(axis=1, keepdims=True)  # remove the rounding residue of the sum

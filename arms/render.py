@@ -1,0 +1,197 @@
+"""Pictures of an episode: keypoints and true links over the scene template, like thesis fig. 3.1-3.3.
+
+MuJoCo's renderer draws the scene (MUJOCO_GL=osmesa on a CPU, egl on a GPU) with a sphere per
+keypoint and a capsule per link added to the scene; where no GL context can be made, a
+matplotlib drawing of the same keypoints and links stands in.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import h5py  # noqa: E402
+import numpy as np  # noqa: E402
+
+COLOURS = np.array(
+    [
+        [0.85, 0.33, 0.1],
+        [0.0, 0.45, 0.74],
+        [0.47, 0.67, 0.19],
+        [0.49, 0.18, 0.56],
+        [0.93, 0.69, 0.13],
+    ]
+)
+
+
+class RenderError(ValueError):
+    """A one-line reason the episode could not be drawn."""
+
+
+def load_episode(path: str | os.PathLike, index: int) -> dict:
+    """keypoints [T, K, 2], links [E, 2], object_id [K] and names of one episode of a file."""
+    path = Path(path)
+    if not path.is_file():
+        raise RenderError(f"{path} does not exist")
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise RenderError(f"{path} is not an HDF5 file") from None
+    with f:
+        n = f["keypoints"].shape[0]
+        if not 0 <= index < n:
+            raise RenderError(f"--episode {index} is out of range; the file has {n} episodes")
+        k = int(f["n_keypoints"][index])
+        links = f["links"][index]
+        names = [f[s][index] for s in ("structure", "substructure")]
+        fps = float(f.attrs.get("fps", 50.0))
+        return {
+            "keypoints": f["keypoints"][index][:, :k].astype(np.float64),
+            "links": links[links[:, 0] >= 0].astype(int),
+            "object_id": f["object_id"][index][:k].astype(int),
+            "title": "/".join(s.decode() if isinstance(s, bytes) else str(s) for s in names),
+            "fps": fps,
+        }
+
+
+def _frames_mujoco(ep: dict, times: list[int], size: int) -> list[np.ndarray]:
+    import mujoco
+
+    from arms.build import TEMPLATE
+
+    model = mujoco.MjModel.from_xml_path(str(TEMPLATE))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    kp = ep["keypoints"]
+    lo, hi = np.nanmin(kp, axis=(0, 1)), np.nanmax(kp, axis=(0, 1))
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = [*(0.5 * (lo + hi)), 0.0]
+    cam.distance = 1.1 * float(np.max(hi - lo)) / (2 * np.tan(np.radians(45) / 2)) + 0.3
+    cam.elevation, cam.azimuth = -90.0, 90.0
+    scale = max(float(np.max(hi - lo)), 0.5)  # marker sizes follow the scene's extent
+    frames = []
+    with mujoco.Renderer(model, size, size) as r:
+        for t in times:
+            r.update_scene(data, cam)
+            scn = r.scene
+            p = kp[t]
+            for a, b in ep["links"]:
+                if scn.ngeom >= scn.maxgeom:
+                    break
+                g = scn.geoms[scn.ngeom]
+                mujoco.mjv_initGeom(
+                    g,
+                    mujoco.mjtGeom.mjGEOM_CAPSULE,
+                    np.zeros(3),
+                    np.zeros(3),
+                    np.eye(3).ravel(),
+                    np.array([0.25, 0.25, 0.3, 1.0], dtype=np.float32),
+                )
+                mujoco.mjv_connector(
+                    g,
+                    mujoco.mjtGeom.mjGEOM_CAPSULE,
+                    0.005 * scale,
+                    np.r_[p[a], 0.01],
+                    np.r_[p[b], 0.01],
+                )
+                scn.ngeom += 1
+            for i, q in enumerate(p):
+                if scn.ngeom >= scn.maxgeom:
+                    break
+                rgba = np.r_[COLOURS[ep["object_id"][i] % len(COLOURS)], 1.0].astype(np.float32)
+                mujoco.mjv_initGeom(
+                    scn.geoms[scn.ngeom],
+                    mujoco.mjtGeom.mjGEOM_SPHERE,
+                    np.array([0.012 * scale, 0, 0]),
+                    np.r_[q, 0.02],
+                    np.eye(3).ravel(),
+                    rgba,
+                )
+                scn.ngeom += 1
+            frames.append(r.render().copy())
+    return frames
+
+
+def _frames_matplotlib(ep: dict, times: list[int], size: int) -> list[np.ndarray]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kp = ep["keypoints"]
+    lo, hi = np.nanmin(kp, axis=(0, 1)), np.nanmax(kp, axis=(0, 1))
+    c, half = 0.5 * (lo + hi), 0.6 * float(np.max(hi - lo)) + 0.05
+    frames = []
+    for t in times:
+        fig = plt.figure(figsize=(size / 100, size / 100), dpi=100)
+        ax = fig.add_axes([0, 0, 1, 1])
+        p = kp[t]
+        for a, b in ep["links"]:
+            ax.plot(*p[[a, b]].T, color="0.3", lw=2)
+        ax.scatter(*p.T, c=COLOURS[ep["object_id"] % len(COLOURS)], s=30, zorder=3)
+        ax.set_xlim(c[0] - half, c[0] + half)
+        ax.set_ylim(c[1] - half, c[1] + half)
+        ax.set_aspect("equal")
+        ax.axis("off")
+        fig.canvas.draw()
+        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        plt.close(fig)
+    return frames
+
+
+def render_episode(
+    path, index: int, out, *, frames: int = 4, size: int = 480, backend: str = "auto"
+) -> tuple[Path, str]:
+    """Draw episode `index` of `path` into `out` (.png: `frames` panels; .gif, .mp4: all).
+
+    Returns the written path and the backend used ('mujoco' or 'matplotlib').
+    """
+    out = Path(out)
+    suffix = out.suffix.lower()
+    if suffix not in (".png", ".gif", ".mp4"):
+        raise RenderError(f"--out {out}: use a .png, .gif or .mp4 file name")
+    ep = load_episode(path, index)
+    T = len(ep["keypoints"])
+    if suffix == ".png":
+        times = np.linspace(0, T - 1, max(1, frames)).round().astype(int).tolist()
+    else:
+        times = list(range(0, T, 2))
+    used = backend
+    imgs = None
+    if backend in ("auto", "mujoco"):
+        try:
+            imgs = _frames_mujoco(ep, times, size)
+            used = "mujoco"
+        except Exception as err:  # no GL context here: draw with matplotlib instead
+            if backend == "mujoco":
+                raise RenderError(
+                    f"MuJoCo rendering failed ({err}); try --backend matplotlib"
+                ) from None
+    if imgs is None:
+        imgs = _frames_matplotlib(ep, times, size)
+        used = "matplotlib"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    from PIL import Image
+
+    if suffix == ".png":
+        gap = np.full((imgs[0].shape[0], 6, 3), 255, dtype=np.uint8)
+        row = np.concatenate([x for img in imgs for x in (img, gap)][:-1], axis=1)
+        Image.fromarray(row).save(out)
+    elif suffix == ".gif":
+        pics = [Image.fromarray(x) for x in imgs]
+        pics[0].save(
+            out, save_all=True, append_images=pics[1:], duration=int(2000 / ep["fps"]), loop=0
+        )
+    else:
+        try:
+            import imageio.v2 as imageio
+        except ImportError:
+            raise RenderError("writing .mp4 needs imageio[ffmpeg]; use .gif instead") from None
+        try:
+            imageio.mimwrite(out, imgs, fps=ep["fps"] / 2, macro_block_size=8)
+        except Exception as err:
+            raise RenderError(f"writing {out} failed ({err}); use .gif instead") from None
+    return out, used

@@ -1,0 +1,38 @@
+# The dataset generator: python -m arms dataset=<fixed|dynamic|multi_fixed|multi_dynamic> ...
+# Every key below is a command-line override (e.g. episodes_per_structure=5 T=100 seed=3).
+defaults:
+  - dataset: fixed
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+
+paths:
+  data_dir: data            # without out=, the file is <data_dir>/<dataset.name>.h5
+out: null
+overwrite: false            # replace an existing out file
+seed: 0
+workers: 0                  # processes; 0 = all cores. Results do not depend on it.
+shard: null                 # "I/N": generate only share I (0-based) of N into out
+chunk_size: 250             # episodes per task of a worker (and per resumable part)
+batch: 100                  # episodes tracked in lockstep; results depend on neither
+progress: true
+
+episodes_per_structure: 125 # episodes per family (structure)
+T: 200                      # frames per episode
+fps: 50                     # frame rate (Hz)
+link_length:                # spine link lengths (m), uniform
+  min: 0.2
+  max: 0.4
+min_joint_range: 0.3        # rad; every hinge moves at least this much in an episode
+max_ik_error: 0.02          # largest tip tracking error, as a fraction of the arm's reach
+slide_amplitude: [0.13, 0.18]  # dynamic: link length change, fraction of the longest link
+permute: true               # shuffle the keypoint order of each episode
+
+hydra:
+  run:
+    dir: .
+  sweep:
+    dir: multirun/arms/${now:%Y-%m-%d_%H-%M-%S}
+  output_subdir: null
+  job:
+    chdir: false

@@ -1,0 +1,128 @@
+"""The command line: list, bad input (exit 2, one line), render, merge."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "arms", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def run_main(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
+    """`python -m arms ARGS` in this process (faster than a subprocess)."""
+    from arms.__main__ import main
+
+    monkeypatch.setattr(sys, "argv", ["arms", *args])
+    code = 0
+    try:
+        main()
+    except SystemExit as err:
+        code = int(err.code or 0)
+    out, err_ = capsys.readouterr()
+    return code, out, err_
+
+
+def test_list_prints_family_substructure_links_keypoints(monkeypatch, capsys):
+    code, out, _ = run_main(monkeypatch, capsys, "list")
+    assert code == 0
+    lines = out.strip().splitlines()
+    pat = re.compile(r"^([a-z0-9_]+)/([a-z_]+) (\d+) (\d+)$")
+    assert all(pat.match(line) for line in lines), lines[:3]
+    rows = [pat.match(line).groups() for line in lines]
+    assert ("chain3", "tip", "3", "4") in rows
+    assert ("parallel5", "fork", "5", "10") in rows
+    assert len({f for f, *_ in rows}) >= 8 and len(rows) >= 32
+
+
+BAD = [
+    (["dataset=nope"], "unknown dataset"),
+    (["T=8"], "T=8"),
+    (["episodes_per_structure=0"], "episodes_per_structure"),
+    (["link_length.min=-0.1"], "link lengths must be positive"),
+    (["out=/proc/arms_test/x.h5"], "cannot write"),
+    (["shard=5/2"], "shard"),
+    (["no_such_key=1"], "no_such_key"),
+]
+
+
+@pytest.mark.parametrize("args,needle", BAD)
+def test_bad_input_exits_2_with_one_line(monkeypatch, capsys, tmp_path, args, needle):
+    code, out, err = run_main(monkeypatch, capsys, *args, f"paths.data_dir={tmp_path}")
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and needle in err, err
+    assert "Traceback" not in err
+
+
+def test_existing_output_needs_overwrite(tmp_path):
+    out = tmp_path / "x.h5"
+    out.write_text("not a dataset")
+    r = run_cli("dataset=fixed", f"out={out}")
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        f"error: {out} exists; pass overwrite=true to replace it"
+    ]
+    assert out.read_text() == "not a dataset"
+
+
+def test_render_png_and_gif(datasets, tmp_path, monkeypatch, capsys):
+    png = tmp_path / "e.png"
+    code, out, _ = run_main(
+        monkeypatch,
+        capsys,
+        "render",
+        str(datasets["multi_fixed"]),
+        "--episode",
+        "1",
+        "--out",
+        str(png),
+        "--size",
+        "96",
+        "--backend",
+        "matplotlib",
+    )
+    assert code == 0 and png.stat().st_size > 1000 and "matplotlib" in out
+    from PIL import Image
+
+    assert Image.open(png).size[0] > 3 * 96  # four panels side by side
+    gif = tmp_path / "e.gif"
+    code, _, _ = run_main(
+        monkeypatch,
+        capsys,
+        "render",
+        str(datasets["fixed"]),
+        "--out",
+        str(gif),
+        "--size",
+        "64",
+        "--backend",
+        "matplotlib",
+    )
+    assert code == 0 and Image.open(gif).n_frames == 20
+    code, _, err = run_main(
+        monkeypatch, capsys, "render", str(datasets["fixed"]), "--episode", "999", "--out", str(png)
+    )
+    assert code == 2 and "out of range" in err
+
+
+def test_render_with_mujoco(datasets, tmp_path):
+    """MuJoCo's renderer (osmesa here); where no GL exists it must still fall back."""
+    png = tmp_path / "m.png"
+    r = run_cli(
+        "render", str(datasets["fixed"]), "--episode", "0", "--out", str(png), "--size", "64"
+    )
+    assert r.returncode == 0, r.stderr
+    assert png.exists() and ("(mujoco)" in r.stdout or "(matplotlib)" in r.stdout)
