@@ -1,0 +1,199 @@
+"""Relational edge network: an object-level model built on invariant pairwise evidence.
+
+Rigid links keep their lengths, and motion is equivariant to rotation and translation, so the
+model reads the scene only through quantities that are invariant to rotation, translation and
+scale: per pair (i, j), statistics of the distance d_ij(t) over time (coefficient of variation,
+range, spread of log d), the radial and tangential parts of the relative velocity, and the
+spectrum of d_ij(t) pooled into a few bands. These edge features enter an MLP; message passing
+between edges that share a keypoint (edge -> node by masked mean and max, node -> edge by
+symmetric sums and products) gives every pair the context of its neighbours; a linear layer
+reads a link logit off each edge. No positional input, so the model is permutation-equivariant;
+every operation is symmetric in (i, j), so the logits are symmetric. Frames where a keypoint is
+missing (NaN) are left out of its pairs' statistics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+EPS = 1e-6
+FEATURE_SCALE = 4.0  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
+
+
+@dataclass
+class RelationalConfig:
+    hidden: int = 64  # width of edge and node embeddings
+    message_layers: int = 3  # rounds of edge -> node -> edge message passing
+    spectral_bands: int = 8  # bands the spectrum of d_ij(t) is pooled into
+    dropout: float = 0.0
+
+
+def _masked_mean(x: torch.Tensor, w: torch.Tensor, dim: int = -1) -> torch.Tensor:
+    return (x * w).sum(dim) / w.sum(dim).clamp(min=1.0)
+
+
+def pair_evidence(keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8) -> torch.Tensor:
+    """Invariant features of every keypoint pair.
+
+    keypoints: [B, K, T, 2], NaN where a keypoint is missing in a frame (any units)
+    mask:      [B, K] bool, True for real keypoints
+    returns    [B, K, K, 8 + bands]
+    """
+    b, k, t, _ = keypoints.shape
+    out_dtype = keypoints.dtype if keypoints.dtype.is_floating_point else torch.float32
+    keypoints = keypoints.double()  # rigid pairs have CVs near 1e-7: float32 noise would show
+    seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
+    x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
+    w = seen.float()
+    # Scene normalisation (translation and scale), over every seen keypoint and frame.
+    centre = (x * w[..., None]).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)[:, None]  # [B, 2]
+    x = (x - centre[:, None, None]) * w[..., None]
+    scale = ((x**2).sum(-1) * w).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)
+    x = x / scale.clamp(min=EPS).sqrt()[:, None, None, None]
+
+    diff = x[:, :, None] - x[:, None, :]  # [B, K, K, T, 2]
+    pw = w[:, :, None] * w[:, None, :]  # [B, K, K, T] both keypoints seen
+    d = (diff.pow(2).sum(-1) + EPS**2).sqrt()  # [B, K, K, T]
+    mean_d = _masked_mean(d, pw)
+    std_d = _masked_mean((d - mean_d[..., None]) ** 2, pw).sqrt()
+    big = torch.finfo(d.dtype).max
+    d_max = torch.where(pw > 0, d, torch.full_like(d, -big)).amax(-1)
+    d_min = torch.where(pw > 0, d, torch.full_like(d, big)).amin(-1)
+    spread = ((d_max - d_min) / mean_d.clamp(min=EPS)).clamp(min=0.0)
+    log_d = d.clamp(min=EPS).log()
+    log_mean = _masked_mean(log_d, pw)
+    log_std = _masked_mean((log_d - log_mean[..., None]) ** 2, pw).sqrt()
+
+    # Relative velocity between consecutive frames where the pair is seen in both.
+    sw = pw[..., 1:] * pw[..., :-1]  # [B, K, K, T-1]
+    dv = diff[..., 1:, :] - diff[..., :-1, :]  # [B, K, K, T-1, 2]
+    unit = diff[..., :-1, :] / d[..., :-1, None]
+    radial = (dv * unit).sum(-1)  # change of length
+    total = dv.pow(2).sum(-1)
+    tangential = (total - radial**2).clamp(min=0.0).sqrt()
+    radial_speed = _masked_mean(radial.abs(), sw) / mean_d.clamp(min=EPS)
+    tangential_speed = _masked_mean(tangential, sw) / mean_d.clamp(min=EPS)
+    radial_share = radial_speed / (radial_speed + tangential_speed + EPS)
+
+    # Spectrum of the relative length change, pooled into bands of the rfft bins.
+    rel = (d / mean_d[..., None].clamp(min=EPS) - 1.0) * pw
+    power = torch.fft.rfft(rel, dim=-1).abs().pow(2) / t  # [B, K, K, T//2+1]
+    edges = torch.linspace(0, power.shape[-1], bands + 1, device=d.device).long()
+    spectrum = torch.stack(
+        [power[..., edges[i] : max(edges[i + 1], edges[i] + 1)].mean(-1) for i in range(bands)],
+        -1,
+    )
+    stats = torch.stack(
+        [
+            mean_d.clamp(min=EPS).log(),
+            (std_d / mean_d.clamp(min=EPS) + 1e-5).log(),
+            (spread + 1e-5).log(),
+            (log_std + 1e-5).log(),
+            (radial_speed + 1e-5).log(),
+            (tangential_speed + 1e-5).log(),
+            radial_share,
+            pw.mean(-1),  # fraction of frames where the pair is seen
+        ],
+        -1,
+    )
+    return torch.cat([stats, (spectrum + 1e-8).log()], -1).to(out_dtype)
+
+
+def _mlp(inp: int, hidden: int, out: int, dropout: float) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Linear(inp, hidden), nn.GELU(), nn.Dropout(dropout), nn.Linear(hidden, out)
+    )
+
+
+class MessageLayer(nn.Module):
+    """Edge -> node (masked mean and max) -> edge, symmetric in the edge's two ends."""
+
+    def __init__(self, hidden: int, dropout: float):
+        super().__init__()
+        self.node = _mlp(2 * hidden, hidden, hidden, dropout)
+        self.edge = _mlp(3 * hidden, hidden, hidden, dropout)
+        self.norm = nn.LayerNorm(hidden)
+
+    def forward(self, e: torch.Tensor, pair_mask: torch.Tensor) -> torch.Tensor:
+        # e: [B, K, K, H]; pair_mask: [B, K, K] (valid i != j)
+        m = pair_mask[..., None].float()
+        mean = (e * m).sum(2) / m.sum(2).clamp(min=1.0)
+        low = torch.finfo(e.dtype).min
+        top = torch.where(m > 0, e, torch.full_like(e, low)).amax(2)
+        top = torch.where(m.sum(2) > 0, top, torch.zeros_like(top))
+        n = self.node(torch.cat([mean, top], -1))  # [B, K, H]
+        ni, nj = n[:, :, None], n[:, None, :]
+        update = self.edge(torch.cat([e, ni + nj, ni * nj], -1))
+        return self.norm(e + update)
+
+
+class TriangleLayer(nn.Module):
+    """Edge -> edge through every third keypoint k: (i, k) and (k, j) tell about (i, j).
+
+    The message of k is the product of projections of e_ik and e_kj, gated per channel by the
+    geometric excess (D_ik + D_kj - D_ij) / D_ij of the mean distances: a pair whose two ends
+    are both tied to a keypoint lying between them is rarely a link itself.
+    """
+
+    def __init__(self, hidden: int, dropout: float):
+        super().__init__()
+        self.proj = nn.Linear(hidden, hidden)
+        self.gate = nn.Linear(1, hidden)
+        self.edge = _mlp(2 * hidden, hidden, hidden, dropout)
+        self.norm = nn.LayerNorm(hidden)
+
+    def forward(self, e: torch.Tensor, pair_mask: torch.Tensor, excess: torch.Tensor):
+        # e: [B, K, K, H]; pair_mask: [B, K, K]; excess: [B, K, K, K] indexed (i, j, k)
+        m = pair_mask.float()
+        a = self.proj(e) * m[..., None]  # [B, K, K, H]
+        w = m[:, :, None, :] * m.transpose(1, 2)[:, None, :, :]  # [B, i, j, k]: ik and kj valid
+        g = torch.sigmoid(self.gate(excess[..., None])) * w[..., None]  # [B, i, j, k, H]
+        t = torch.einsum("bikh,bjkh,bijkh->bijh", a, a, g) / w.sum(-1).clamp(min=1.0)[..., None]
+        return self.norm(e + self.edge(torch.cat([e, t], -1)))
+
+
+def triangle_excess(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """(D_ik + D_kj - D_ij) / D_ij of the mean pair distances D: [B, K, K, K] as (i, j, k)."""
+    out_dtype = keypoints.dtype if keypoints.dtype.is_floating_point else torch.float32
+    keypoints = keypoints.double()
+    seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]
+    x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
+    w = (seen[:, :, None] & seen[:, None, :]).float()
+    d = ((x[:, :, None] - x[:, None, :]).pow(2).sum(-1) + EPS**2).sqrt()
+    dm = _masked_mean(d, w)  # [B, K, K]
+    excess = dm[:, :, None, :] + dm.transpose(1, 2)[:, None, :, :] - dm[..., None]
+    return (excess / dm[..., None].clamp(min=EPS)).clamp(max=10.0).to(out_dtype)
+
+
+class Relational(nn.Module):
+    level = "object"
+    inputs = ("keypoints", "mask")
+
+    def __init__(self, config: RelationalConfig):
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.embed = _mlp(8 + config.spectral_bands, h, h, config.dropout)
+        self.layers = nn.ModuleList(
+            MessageLayer(h, config.dropout) for _ in range(config.message_layers)
+        )
+        self.triangles = nn.ModuleList(
+            TriangleLayer(h, config.dropout) for _ in range(config.message_layers)
+        )
+        self.out = nn.Linear(h, 1)
+
+    def forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        # keypoints: [B, K, T, 2] raw positions (NaN = missing); mask: [B, K] -> logits [B, K, K]
+        k = keypoints.shape[1]
+        eye = torch.eye(k, dtype=torch.bool, device=mask.device)
+        pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
+        evidence = pair_evidence(keypoints, mask, self.config.spectral_bands)
+        e = self.embed(evidence / FEATURE_SCALE)
+        excess = triangle_excess(keypoints, mask)
+        for layer, triangle in zip(self.layers, self.triangles):
+            e = triangle(layer(e, pair_mask), pair_mask, excess)
+        logits = self.out(e).squeeze(-1)
+        return 0.5 * (logits + logits.transpose(1, 2))

@@ -1,0 +1,96 @@
+"""Corruptions and symmetries of keypoint scenes, for augmentation and robustness evaluation.
+
+Every function takes keypoints [..., T, K, 2] (NaN = missing or padding), the number of valid
+keypoints where it matters, and a numpy Generator, and returns a new array; inputs are never
+modified. Scales are relative to the scene, so one setting means the same on any dataset:
+
+    add_noise(kp, sigma, link_scale, rng)   Gaussian noise, sigma as a fraction of link_scale
+    drop_keypoints(kp, rate, rng)           each (frame, keypoint) missing with prob. `rate`
+    drop_frames(kp, rate, rng)              whole frames removed (the sequence gets shorter)
+    resample_frames(kp, n_frames)           another frame rate or length T, linear in time
+    random_similarity(kp, rng, ...)         rotation, uniform scale and translation
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def mean_link_length(keypoints: np.ndarray, links: np.ndarray) -> float:
+    """Mean over frames and links of the distance between linked keypoints.
+
+    keypoints [T, K, 2]; links [E, 2] (rows with -1 are padding)."""
+    links = links[(links >= 0).all(1)]
+    if len(links) == 0:
+        raise ValueError("no links given")
+    d = np.linalg.norm(keypoints[:, links[:, 0]] - keypoints[:, links[:, 1]], axis=-1)
+    return float(np.nanmean(d))
+
+
+def add_noise(
+    keypoints: np.ndarray, sigma: float, link_scale: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Add N(0, (sigma * link_scale)^2) to every coordinate; NaN stays NaN."""
+    if sigma < 0:
+        raise ValueError(f"noise sigma must be >= 0, got {sigma}")
+    noise = rng.normal(0.0, sigma * link_scale, size=keypoints.shape)
+    return (keypoints + noise).astype(keypoints.dtype)
+
+
+def drop_keypoints(
+    keypoints: np.ndarray, rate: float, rng: np.random.Generator, n_keypoints: int | None = None
+) -> np.ndarray:
+    """Set each (frame, keypoint) of the first `n_keypoints` to NaN with probability `rate`.
+
+    A keypoint keeps at least two frames, so it stays identifiable."""
+    if not 0 <= rate < 1:
+        raise ValueError(f"missing rate must be in [0, 1), got {rate}")
+    out = keypoints.copy()
+    t, k = keypoints.shape[-3], keypoints.shape[-2]
+    k = k if n_keypoints is None else n_keypoints
+    lost = rng.random(keypoints.shape[:-3] + (t, k)) < rate
+    keep = np.argsort(rng.random(lost.shape), axis=-2)[..., :2, :]  # two random frames each
+    np.put_along_axis(lost, keep, False, axis=-2)
+    view = out[..., :k, :]
+    view[lost] = np.nan
+    return out
+
+
+def drop_frames(keypoints: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Remove each frame with probability `rate` (at least 16 frames are kept)."""
+    if not 0 <= rate < 1:
+        raise ValueError(f"frame drop rate must be in [0, 1), got {rate}")
+    t = keypoints.shape[-3]
+    keep = rng.random(t) >= rate
+    if keep.sum() < min(16, t):
+        keep[np.sort(rng.choice(t, size=min(16, t), replace=False))] = True
+    return keypoints[..., keep, :, :].copy()
+
+
+def resample_frames(keypoints: np.ndarray, n_frames: int) -> np.ndarray:
+    """Linear interpolation in time to `n_frames` frames (another frame rate or length)."""
+    if n_frames < 2:
+        raise ValueError(f"n_frames must be >= 2, got {n_frames}")
+    t = keypoints.shape[-3]
+    pos = np.linspace(0, t - 1, n_frames)
+    lo = np.floor(pos).astype(int)
+    hi = np.minimum(lo + 1, t - 1)
+    w = (pos - lo)[:, None, None]
+    a = np.take(keypoints, lo, axis=-3)
+    b = np.take(keypoints, hi, axis=-3)
+    return (a * (1 - w) + b * w).astype(keypoints.dtype)
+
+
+def random_similarity(
+    keypoints: np.ndarray,
+    rng: np.random.Generator,
+    scale_range: tuple[float, float] = (0.5, 2.0),
+    shift: float = 1.0,
+) -> np.ndarray:
+    """Rotate by a uniform angle, scale by a log-uniform factor, translate by up to `shift`."""
+    angle = rng.uniform(0, 2 * np.pi)
+    scale = np.exp(rng.uniform(np.log(scale_range[0]), np.log(scale_range[1])))
+    c, s = np.cos(angle), np.sin(angle)
+    rot = scale * np.array([[c, -s], [s, c]])
+    offset = rng.uniform(-shift, shift, size=2)
+    return (keypoints @ rot.T + offset).astype(keypoints.dtype)
