@@ -1,0 +1,1 @@
+# no callbacks (no checkpoints, no early stopping)

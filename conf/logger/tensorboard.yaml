@@ -1,0 +1,6 @@
+# needs `pip install tensorboard`
+tensorboard:
+  _target_: lightning.pytorch.loggers.TensorBoardLogger
+  save_dir: ${paths.output_dir}
+  name: tensorboard
+  version: ""

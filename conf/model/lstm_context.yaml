@@ -1,0 +1,23 @@
+# thesis 4.2.1.3: the lstm_freq_jerk pair branches + shared-weight LSTM branches over the
+# other keypoints (padded to K_max, masked), flattened -> dense -> neighbour representation
+name: lstm_context
+net:
+  k_max: null          # neighbour slots: null takes the dataset's K_max
+  hidden: 32
+  layers: 1
+  context_hidden: 16
+  context_layers: 1
+  context_dense: 32
+  dense: 32
+  dense_layers: 2
+  dropout: 0.0
+batch_size: 256
+eval_batch_size: 1024
+# batches of pairs from a few episodes, so each batch embeds few contexts
+group_by_episode: true
+lr: 3.0e-3
+weight_decay: 1.0e-4
+scheduler: cosine
+warmup_epochs: 0
+pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
+threshold: 0.5

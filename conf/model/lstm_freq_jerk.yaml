@@ -1,0 +1,17 @@
+# thesis 4.2.1.2: time branch (x-y, jerk) + frequency branch (Welch PSD) -> dense -> link logit
+name: lstm_freq_jerk
+net:
+  hidden: 32
+  layers: 1
+  dense: 32
+  dense_layers: 2
+  dropout: 0.0
+batch_size: 256
+eval_batch_size: 1024
+group_by_episode: false
+lr: 3.0e-3
+weight_decay: 1.0e-4
+scheduler: cosine
+warmup_epochs: 0
+pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
+threshold: 0.5

@@ -1,0 +1,17 @@
+# thesis Table 5.1 row 2: x-y and jerk of the pair -> stacked LSTM -> dense -> link logit
+name: lstm_jerk
+net:
+  hidden: 32
+  layers: 1
+  dense: 32
+  dense_layers: 1
+  dropout: 0.0
+batch_size: 256        # pairs
+eval_batch_size: 1024
+group_by_episode: false
+lr: 3.0e-3
+weight_decay: 1.0e-4
+scheduler: cosine      # cosine | plateau | none
+warmup_epochs: 0
+pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
+threshold: 0.5

@@ -1,0 +1,21 @@
+# thesis 4.2.2.1: shared LSTM embedding per keypoint (time + frequency branches), 3 masked
+# self-attention encoder layers, inner-product head -> K_max x K_max link logits
+name: transformer
+net:
+  hidden: 32
+  layers: 1
+  d_model: 64
+  heads: 4
+  encoder_layers: 3
+  feedforward: 128
+  head_dim: 64
+  dropout: 0.0
+batch_size: 16         # episodes
+eval_batch_size: 64
+group_by_episode: false
+lr: 1.0e-3
+weight_decay: 1.0e-4
+scheduler: cosine
+warmup_epochs: 2
+pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
+threshold: 0.5

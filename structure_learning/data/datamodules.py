@@ -1,0 +1,213 @@
+"""Lightning DataModules: pair-level (one sample per keypoint pair) and object-level (one per
+episode). Both read train, val and test of one split of one dataset file; features are
+computed once per file and batches are gathered from the per-episode tensors by indexing."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from arms.schema import SPLIT_PARTS, Episodes
+from structure_learning.data.episodes import (
+    EpisodeTensors,
+    episode_tensors,
+    load_episodes,
+    pair_triples,
+    split_indices,
+)
+from structure_learning.data.sampling import EpochBatchSampler
+
+log = logging.getLogger(__name__)
+
+
+class PairBatches(Dataset):
+    """Indexed by a list of sample numbers; returns the whole batch as a dict of tensors.
+
+    Keys: xy, jerk [B, 2, T, 2]; psd [B, 2, F, 2]; label float [B]; episode, i, j int64 [B];
+    with context also ctx_xy, ctx_jerk [U, K, T, 2], ctx_psd [U, K, F, 2], ctx_valid [U, K]
+    and ctx_index [B] for the U distinct episodes of the batch.
+    """
+
+    def __init__(self, tensors: EpisodeTensors, triples: torch.Tensor, context: bool):
+        self.t = tensors
+        self.triples = triples
+        self.context = context
+
+    def __len__(self) -> int:
+        return len(self.triples)
+
+    def __getitem__(self, idx: list[int]) -> dict[str, torch.Tensor]:
+        ep, i, j = self.triples[torch.as_tensor(idx)].unbind(1)
+        pair = torch.stack([i, j], 1)  # [B, 2]
+        row = ep[:, None]
+        batch = {
+            "xy": self.t.xy[row, pair],
+            "jerk": self.t.jerk[row, pair],
+            "psd": self.t.psd[row, pair],
+            "label": self.t.adjacency[ep, i, j].float(),
+            "episode": ep,
+            "i": i,
+            "j": j,
+        }
+        if self.context:
+            uniq, inverse = torch.unique(ep, return_inverse=True)
+            batch.update(
+                ctx_xy=self.t.xy[uniq],
+                ctx_jerk=self.t.jerk[uniq],
+                ctx_psd=self.t.psd[uniq],
+                ctx_valid=self.t.valid[uniq],
+                ctx_index=inverse,
+            )
+        return batch
+
+
+class ObjectBatches(Dataset):
+    """Indexed by a list of sample numbers (episodes of the part); returns a batch dict:
+    xy, jerk [B, K, T, 2]; psd [B, K, F, 2]; mask bool [B, K]; adjacency float [B, K, K];
+    episode int64 [B]."""
+
+    def __init__(self, tensors: EpisodeTensors, episodes: np.ndarray):
+        self.t = tensors
+        self.episodes = torch.as_tensor(episodes, dtype=torch.int64)
+
+    def __len__(self) -> int:
+        return len(self.episodes)
+
+    def __getitem__(self, idx: list[int]) -> dict[str, torch.Tensor]:
+        ep = self.episodes[torch.as_tensor(idx)]
+        return {
+            "xy": self.t.xy[ep],
+            "jerk": self.t.jerk[ep],
+            "psd": self.t.psd[ep],
+            "mask": self.t.valid[ep],
+            "adjacency": self.t.adjacency[ep].float(),
+            "episode": ep,
+        }
+
+
+class EpisodeDataModule(L.LightningDataModule):
+    """Shared part: file, split, features, loaders. Subclasses say what a sample is."""
+
+    level = ""
+
+    def __init__(
+        self,
+        path: str | Path,
+        split: str,
+        features: dict | None = None,
+        batch_size: int = 64,
+        eval_batch_size: int | None = None,
+        num_workers: int = 0,
+        pin_memory: bool = False,
+        seed: int = 0,
+    ):
+        super().__init__()
+        self.path = Path(path)
+        self.split = split
+        self.features = dict(features or {})
+        self.batch_size = batch_size
+        self.eval_batch_size = eval_batch_size or batch_size
+        self.num_workers = num_workers
+        self.pin_memory = pin_memory
+        self.seed = seed
+        self.episodes: Episodes | None = None
+        self.tensors: EpisodeTensors | None = None
+        self.parts: dict[str, np.ndarray] = {}
+        self.datasets: dict[str, Dataset] = {}
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.tensors is not None:
+            return
+        self.episodes = load_episodes(self.path)
+        self.parts = split_indices(self.episodes, self.split)
+        self.tensors = episode_tensors(self.episodes, self.features, self.path)
+        self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
+        counts = self.pair_counts
+        log.info(
+            "%s split '%s': pairs train %d, val %d, test %d; episodes train %d, val %d, test %d",
+            self.path.name,
+            self.split,
+            *(counts[p] for p in SPLIT_PARTS),
+            *(len(self.parts[p]) for p in SPLIT_PARTS),
+        )
+
+    def _dataset(self, part: str) -> Dataset:
+        raise NotImplementedError
+
+    def _groups(self, part: str) -> torch.Tensor | None:
+        return None
+
+    @property
+    def k_max(self) -> int:
+        return self.tensors.k_max
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.tensors.xy.shape[2])
+
+    @property
+    def pair_counts(self) -> dict[str, int]:
+        n = self.tensors.n_keypoints
+        return {p: int((n[self.parts[p]] * (n[self.parts[p]] - 1) // 2).sum()) for p in SPLIT_PARTS}
+
+    def _loader(self, part: str, shuffle: bool) -> DataLoader:
+        ds = self.datasets[part]
+        size = self.batch_size if part == "train" else self.eval_batch_size
+        sampler = EpochBatchSampler(
+            len(ds), size, shuffle, self.seed, self._groups(part), shard=part != "test"
+        )
+        return DataLoader(
+            ds,
+            sampler=sampler,
+            batch_size=None,  # the sampler yields whole batches; the dataset gathers them
+            num_workers=self.num_workers,
+            pin_memory=self.pin_memory,
+            persistent_workers=self.num_workers > 0,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", shuffle=False)
+
+
+class PairDataModule(EpisodeDataModule):
+    """One sample per unordered keypoint pair (i < j) of each episode, label adjacency[i, j].
+
+    context=True adds the episode's other keypoints (for lstm_context); group_by_episode=True
+    cuts training batches from the pairs of a few episodes at a time, so the context of a batch
+    is computed for few episodes.
+    """
+
+    level = "pair"
+
+    def __init__(self, *args, context: bool = False, group_by_episode: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.context = context
+        self.group_by_episode = group_by_episode
+        self.triples: dict[str, torch.Tensor] = {}
+
+    def _dataset(self, part: str) -> Dataset:
+        self.triples[part] = pair_triples(self.tensors.n_keypoints, self.parts[part])
+        return PairBatches(self.tensors, self.triples[part], self.context)
+
+    def _groups(self, part: str) -> torch.Tensor | None:
+        return self.triples[part][:, 0] if self.group_by_episode else None
+
+
+class ObjectDataModule(EpisodeDataModule):
+    """One sample per episode, padded to K_max, with a key-padding mask."""
+
+    level = "object"
+
+    def _dataset(self, part: str) -> Dataset:
+        return ObjectBatches(self.tensors, self.parts[part])

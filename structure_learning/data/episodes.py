@@ -1,0 +1,104 @@
+"""Dataset files -> per-episode feature tensors, and the errors people see for bad input."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from arms.schema import SPLIT_PARTS, Episodes, SchemaError, read_episodes
+from structure_learning.features import cached_episode_features, feature_config
+
+#: the command that makes each dataset file, for the missing-file message
+MAKE_COMMAND = {
+    "fixed.h5": "make dataset (or: python -m arms dataset=fixed)",
+    "dynamic.h5": "make dataset (or: python -m arms dataset=dynamic)",
+    "multi_fixed.h5": "make dataset (or: python -m arms dataset=multi_fixed)",
+    "multi_dynamic.h5": "make dataset (or: python -m arms dataset=multi_dynamic)",
+}
+
+
+class DataError(ValueError):
+    """Input data the pipeline cannot use; the message is one line for people."""
+
+
+def load_episodes(path: str | Path) -> Episodes:
+    """Read a dataset file; a missing file or a bad schema becomes a one-line DataError."""
+    path = Path(path)
+    if not path.is_file():
+        make = MAKE_COMMAND.get(path.name, "make dataset")
+        raise DataError(f"dataset file {path} does not exist; make it with `{make}`")
+    try:
+        return read_episodes(path)
+    except SchemaError as err:
+        raise DataError(str(err)) from None
+
+
+@dataclass
+class EpisodeTensors:
+    """All episodes of a file as tensors (K = K_max, F = frequency bins).
+
+    xy, jerk: float32 [N, K, T, 2]; psd: float32 [N, K, F, 2]; valid: bool [N, K];
+    adjacency: uint8 [N, K, K]; n_keypoints: int64 [N].
+    """
+
+    xy: torch.Tensor
+    jerk: torch.Tensor
+    psd: torch.Tensor
+    valid: torch.Tensor
+    adjacency: torch.Tensor
+    n_keypoints: torch.Tensor
+
+    @property
+    def k_max(self) -> int:
+        return int(self.xy.shape[1])
+
+
+def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTensors:
+    """Features of every episode (computed once, cached by content and config) as tensors."""
+    n_kp = np.asarray(episodes["n_keypoints"], dtype=np.int64)
+    try:
+        feats = cached_episode_features(episodes["keypoints"], n_kp, feature_config(features), path)
+    except ValueError as err:
+        raise DataError(str(err)) from None
+    k = episodes["keypoints"].shape[2]
+    return EpisodeTensors(
+        xy=torch.from_numpy(feats["xy"]),
+        jerk=torch.from_numpy(feats["jerk"]),
+        psd=torch.from_numpy(feats["psd"]),
+        valid=torch.from_numpy(np.arange(k)[None, :] < n_kp[:, None]),
+        adjacency=torch.from_numpy(np.asarray(episodes["adjacency"], dtype=np.uint8)),
+        n_keypoints=torch.from_numpy(n_kp),
+    )
+
+
+def split_indices(episodes: Episodes, split: str) -> dict[str, np.ndarray]:
+    """Episode indices of train, val and test of `split`; one-line DataError if unusable."""
+    try:
+        parts = {
+            part: np.asarray(episodes.split(split, part), dtype=np.int64) for part in SPLIT_PARTS
+        }
+    except SchemaError as err:
+        raise DataError(str(err)) from None
+    n = len(episodes)
+    for part, idx in parts.items():
+        if len(idx) and (idx.min() < 0 or idx.max() >= n):
+            raise DataError(f"split '{split}/{part}' indexes episodes outside 0..{n - 1}")
+        if part != "val" and len(idx) == 0:
+            raise DataError(f"split '{split}' has no {part} episodes")
+    if len(parts["val"]) == 0:
+        raise DataError(f"split '{split}' has no val episodes; early stopping needs them")
+    return parts
+
+
+def pair_triples(n_keypoints: torch.Tensor, episodes: np.ndarray) -> torch.Tensor:
+    """Every unordered pair (i < j) of the given episodes: int64 [P, 3] rows (episode, i, j)."""
+    k = int(n_keypoints.max()) if len(n_keypoints) else 0
+    i, j = torch.triu_indices(k, k, offset=1)  # all pairs of K_max slots, i < j
+    ep = torch.as_tensor(episodes, dtype=torch.int64)
+    n = n_keypoints[ep]  # [E]
+    keep = j[None, :] < n[:, None]  # [E, P_max]: pairs inside each episode's valid block
+    e_idx, p_idx = keep.nonzero(as_tuple=True)
+    return torch.stack([ep[e_idx], i[p_idx], j[p_idx]], dim=1)

@@ -1,0 +1,149 @@
+"""Link-prediction metrics on probability matrices, as plain numpy functions.
+
+Inputs share the dataset's padding: probs float [N, K, K] (symmetric), adjacency {0, 1}
+[N, K, K], n_keypoints [N]. Only the upper triangle of each episode's valid block counts
+(each unordered pair once). The link-present class is positive; `threshold` cuts probabilities.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def pair_mask(n_keypoints: np.ndarray, k_max: int) -> np.ndarray:
+    """bool [N, K, K]: True at (i, j) with i < j < n_keypoints."""
+    r = np.arange(k_max)
+    n = np.asarray(n_keypoints)[:, None, None]
+    return (r[None, :, None] < r[None, None, :]) & (r[None, None, :] < n)
+
+
+def precision_recall_f1(pred: np.ndarray, labels: np.ndarray) -> dict[str, float]:
+    """Precision, recall, F1 of the positive class; 0 where undefined (no predictions/links)."""
+    pred = np.asarray(pred, bool)
+    labels = np.asarray(labels, bool)
+    tp = int((pred & labels).sum())
+    fp = int((pred & ~labels).sum())
+    fn = int((~pred & labels).sum())
+    precision = tp / (tp + fp) if tp + fp else 0.0
+    recall = tp / (tp + fn) if tp + fn else 0.0
+    f1 = 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 0.0
+    return {"precision": precision, "recall": recall, "f1": f1, "tp": tp, "fp": fp, "fn": fn}
+
+
+def average_precision(scores: np.ndarray, labels: np.ndarray) -> float:
+    """Area under the precision-recall step curve, sum_n (R_n - R_{n-1}) P_n over the
+    distinct score thresholds (the definition of scikit-learn and torchmetrics)."""
+    scores = np.asarray(scores, np.float64).ravel()
+    labels = np.asarray(labels, bool).ravel()
+    n_pos = int(labels.sum())
+    if n_pos == 0:
+        return 0.0
+    order = np.argsort(-scores, kind="stable")
+    s, y = scores[order], labels[order]
+    last = np.r_[np.nonzero(np.diff(s))[0], len(s) - 1]  # last index of each distinct score
+    tp = np.cumsum(y)[last]
+    predicted = last + 1
+    precision = tp / predicted
+    recall = tp / n_pos
+    return float(np.sum(np.diff(np.r_[0.0, recall]) * precision))
+
+
+def link_metrics(
+    probs: np.ndarray, adjacency: np.ndarray, n_keypoints: np.ndarray, threshold: float = 0.5
+) -> dict[str, float]:
+    """precision, recall, f1, ap, n_pairs (and tp, fp, fn) over all valid pairs."""
+    m = pair_mask(n_keypoints, probs.shape[-1])
+    scores, labels = probs[m], adjacency[m] > 0
+    out = precision_recall_f1(scores >= threshold, labels)
+    out["ap"] = average_precision(scores, labels)
+    out["n_pairs"] = int(m.sum())
+    return out
+
+
+def per_family_f1(
+    probs: np.ndarray,
+    adjacency: np.ndarray,
+    n_keypoints: np.ndarray,
+    family: np.ndarray,
+    threshold: float = 0.5,
+) -> dict[str, float]:
+    """F1 over the episodes of each family (e.g. the dataset's `structure` names)."""
+    family = np.asarray(family)
+    out = {}
+    for name in sorted(set(family.tolist())):
+        sel = family == name
+        out[str(name)] = link_metrics(probs[sel], adjacency[sel], n_keypoints[sel], threshold)["f1"]
+    return out
+
+
+def inter_structure_fp_rate(
+    probs: np.ndarray,
+    adjacency: np.ndarray,
+    n_keypoints: np.ndarray,
+    object_id: np.ndarray,
+    threshold: float = 0.5,
+) -> float | None:
+    """False links between keypoints of different objects / all false links.
+
+    None for single-object data (every object_id the same); 0.0 when there are no false links.
+    """
+    m = pair_mask(n_keypoints, probs.shape[-1])
+    oid = np.asarray(object_id)
+    valid = np.arange(oid.shape[1])[None, :] < np.asarray(n_keypoints)[:, None]
+    if all(len(set(oid[e][valid[e]].tolist())) <= 1 for e in range(len(oid))):
+        return None
+    false = m & (probs >= threshold) & (adjacency == 0)
+    between = oid[:, :, None] != oid[:, None, :]
+    n_false = int(false.sum())
+    return float((false & between).sum() / n_false) if n_false else 0.0
+
+
+def link_mean_length(link_length: np.ndarray) -> np.ndarray:
+    """[N, T, E] per-frame link lengths -> [N, E] mean over time (NaN in padding)."""
+    ll = np.asarray(link_length, np.float64)
+    valid = ~np.isnan(ll)
+    count = valid.sum(1)
+    total = np.where(valid, ll, 0.0).sum(1)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan).astype(np.float32)
+
+
+def miss_rate_by_length(
+    probs: np.ndarray,
+    links: np.ndarray,
+    mean_length: np.ndarray,
+    bins: np.ndarray | int = 5,
+    threshold: float = 0.5,
+) -> list[dict[str, float]]:
+    """Fraction of true links predicted absent, per bin of mean link length.
+
+    links: [N, E, 2] keypoint pairs (-1 padding); mean_length: [N, E]. `bins` is a number of
+    equal-width bins over the observed lengths or their edges. Returns one dict per bin:
+    lo, hi, n_links, miss_rate (None for an empty bin).
+    """
+    links = np.asarray(links)
+    ok = links[..., 0] >= 0
+    ep = np.nonzero(ok)[0]
+    a, b = links[ok, 0], links[ok, 1]
+    length = np.asarray(mean_length)[ok]
+    missed = probs[ep, a, b] < threshold
+    if isinstance(bins, int):
+        if len(length) == 0:
+            return []
+        lo, hi = float(np.nanmin(length)), float(np.nanmax(length))
+        edges = np.linspace(lo, hi if hi > lo else lo + 1e-9, bins + 1)
+    else:
+        edges = np.asarray(bins, np.float64)
+    which = np.clip(np.searchsorted(edges, length, side="right") - 1, 0, len(edges) - 2)
+    out = []
+    for q in range(len(edges) - 1):
+        sel = which == q
+        n = int(sel.sum())
+        out.append(
+            {
+                "lo": float(edges[q]),
+                "hi": float(edges[q + 1]),
+                "n_links": n,
+                "miss_rate": float(missed[sel].mean()) if n else None,
+            }
+        )
+    return out

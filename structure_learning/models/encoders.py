@@ -1,0 +1,50 @@
+"""Building blocks shared by the models: a stacked LSTM that summarises a sequence, and an MLP."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class LSTMEncoder(nn.Module):
+    """Stacked LSTM over a sequence; returns the last layer's final hidden state."""
+
+    def __init__(self, in_channels: int, hidden: int, layers: int, dropout: float = 0.0):
+        super().__init__()
+        self.lstm = nn.LSTM(
+            in_channels,
+            hidden,
+            num_layers=layers,
+            batch_first=True,
+            dropout=dropout if layers > 1 else 0.0,
+        )
+        self.out_features = hidden
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        # x: [N, L, C] -> [N, hidden]
+        _, (h, _) = self.lstm(x)
+        return h[-1]
+
+
+def mlp(in_features: int, hidden: int, layers: int, out_features: int, dropout: float = 0.0):
+    """`layers` hidden ReLU layers of width `hidden`, then a linear layer to `out_features`."""
+    mods: list[nn.Module] = []
+    width = in_features
+    for _ in range(layers):
+        mods += [nn.Linear(width, hidden), nn.ReLU()]
+        if dropout > 0:
+            mods.append(nn.Dropout(dropout))
+        width = hidden
+    mods.append(nn.Linear(width, out_features))
+    return nn.Sequential(*mods)
+
+
+def pair_channels(*signals: torch.Tensor) -> torch.Tensor:
+    """Stack the signals of both pair members as channels of one sequence.
+
+    Each signal is [B, 2, L, C] (pair member, sequence, channel); the result is
+    [B, L, 2 * C * len(signals)].
+    """
+    x = torch.cat(signals, dim=-1)  # [B, 2, L, C']
+    b, p, length, c = x.shape
+    return x.permute(0, 2, 1, 3).reshape(b, length, p * c)

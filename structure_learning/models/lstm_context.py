@@ -1,0 +1,117 @@
+"""LSTM with frequency and jerk signals plus neighbouring keypoints (thesis 4.2.1.3).
+
+The target pair goes through the `lstm_freq_jerk` branches. Every keypoint of the episode goes
+through a second pair of LSTM branches (time, frequency) whose weights are shared over
+keypoints; the neighbours' embeddings (the target pair and padding masked to zero) are
+flattened over K_max slots and concatenated -> dense -> neighbour representation, which is
+concatenated with the pair representation -> dense -> link logit.
+
+Context arrays come once per distinct episode of the batch (`ctx_*`, [U, K, ...]) with
+`ctx_index` mapping each pair to its episode row, so no per-pair copies of the context exist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from structure_learning.models.encoders import LSTMEncoder, mlp
+from structure_learning.models.lstm_freq_jerk import PairBranches
+
+
+@dataclass
+class LSTMContextConfig:
+    k_max: int = 16  # neighbour slots; set from the dataset's K_max when training
+    hidden: int = 32  # width of each target-pair LSTM branch
+    layers: int = 1
+    context_hidden: int = 16  # width of each shared neighbour LSTM branch
+    context_layers: int = 1
+    context_dense: int = 32  # size of the neighbour representation
+    dense: int = 32
+    dense_layers: int = 2
+    dropout: float = 0.0
+
+
+class KeypointBranches(nn.Module):
+    """Shared-weight LSTM branches applied to each keypoint on its own."""
+
+    def __init__(self, hidden: int, layers: int, dropout: float):
+        super().__init__()
+        self.time = LSTMEncoder(4, hidden, layers, dropout)
+        self.freq = LSTMEncoder(2, hidden, layers, dropout)
+        self.out_features = 2 * hidden
+
+    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
+        # xy, jerk: [U, K, T, 2]; psd: [U, K, F, 2] -> [U, K, 2 * hidden]
+        u, k, t, _ = xy.shape
+        time = self.time(torch.cat([xy, jerk], -1).reshape(u * k, t, 4))
+        freq = self.freq(psd.reshape(u * k, psd.shape[2], 2))
+        return torch.cat([time, freq], -1).reshape(u, k, -1)
+
+
+class LSTMContext(nn.Module):
+    level = "pair"
+    inputs = (
+        "xy",
+        "jerk",
+        "psd",
+        "ctx_xy",
+        "ctx_jerk",
+        "ctx_psd",
+        "ctx_valid",
+        "ctx_index",
+        "i",
+        "j",
+    )
+
+    def __init__(self, config: LSTMContextConfig):
+        super().__init__()
+        self.config = config
+        self.pair = PairBranches(config.hidden, config.layers, config.dropout)
+        self.keypoint = KeypointBranches(
+            config.context_hidden, config.context_layers, config.dropout
+        )
+        self.neighbours = nn.Sequential(
+            nn.Linear(config.k_max * self.keypoint.out_features, config.context_dense), nn.ReLU()
+        )
+        self.head = mlp(
+            self.pair.out_features + config.context_dense,
+            config.dense,
+            config.dense_layers,
+            1,
+            config.dropout,
+        )
+
+    def forward(
+        self,
+        xy: torch.Tensor,
+        jerk: torch.Tensor,
+        psd: torch.Tensor,
+        ctx_xy: torch.Tensor,
+        ctx_jerk: torch.Tensor,
+        ctx_psd: torch.Tensor,
+        ctx_valid: torch.Tensor,
+        ctx_index: torch.Tensor,
+        i: torch.Tensor,
+        j: torch.Tensor,
+    ) -> torch.Tensor:
+        # xy, jerk: [B, 2, T, 2]; psd: [B, 2, F, 2] (the target pair)
+        # ctx_xy, ctx_jerk: [U, K, T, 2]; ctx_psd: [U, K, F, 2]; ctx_valid: [U, K] bool
+        # ctx_index: [B] row of each pair's episode in ctx_*; i, j: [B] target keypoints
+        # -> logits [B]
+        k = ctx_xy.shape[1]
+        if k > self.config.k_max:
+            raise ValueError(
+                f"lstm_context was built for at most {self.config.k_max} keypoints; got {k}"
+            )
+        emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)[ctx_index]  # [B, K, E]
+        slots = torch.arange(k, device=xy.device)
+        mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
+        emb = emb * mask[..., None]
+        emb = F.pad(emb, (0, 0, 0, self.config.k_max - k))  # [B, K_max, E]
+        context = self.neighbours(emb.flatten(1))  # [B, context_dense]
+        pair = self.pair(xy, jerk, psd)  # [B, 2 * hidden]
+        return self.head(torch.cat([pair, context], -1)).squeeze(-1)

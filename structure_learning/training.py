@@ -1,0 +1,259 @@
+"""`train(cfg)`: one training run from a composed Hydra config (the body of `train.py`).
+
+Builds the DataModule the model's level needs, the plain model by name, the LightningModule,
+callbacks, loggers and trainer from the config; fits (resuming from the run directory's
+last checkpoint with `resume=true`); tests once with the best checkpoint; writes
+`metrics.json`, `predictions.h5` and `config.yaml` into `paths.output_dir`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+import warnings
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from hydra.utils import instantiate, to_absolute_path
+from omegaconf import DictConfig, OmegaConf
+
+from structure_learning import metrics as M
+from structure_learning.data import DataError, ObjectDataModule, PairDataModule
+from structure_learning.models import MODEL_LEVEL, MODELS, model_config
+from structure_learning.module import StructureModule
+from structure_learning.results import config_id, versions, write_metrics, write_predictions
+
+log = logging.getLogger(__name__)
+
+
+def _dirname(overrides: str) -> str:
+    """A run directory name from Hydra's override_dirname ('' -> 'default')."""
+    return overrides.replace("/", "-") or "default"
+
+
+OmegaConf.register_new_resolver("sl_dirname", _dirname, replace=True)
+
+
+class _DropAdverts(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "litlogger" not in record.getMessage()
+
+
+def _quiet_lightning() -> None:
+    """Drop Lightning's advert line and a deprecation warning it triggers in torch itself."""
+    for name in ("lightning.pytorch.utilities.rank_zero", "lightning.pytorch"):
+        logging.getLogger(name).addFilter(_DropAdverts())
+    warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\).*")
+
+
+def dataset_path(cfg: DictConfig) -> Path:
+    return Path(to_absolute_path(str(cfg.paths.data_dir))) / str(cfg.data.file)
+
+
+def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
+    name = cfg.model.name
+    if name not in MODEL_LEVEL:
+        raise DataError(f"unknown model '{name}'; known models: {', '.join(MODELS)}")
+    kwargs = dict(
+        path=dataset_path(cfg),
+        split=str(cfg.data.split),
+        features=OmegaConf.to_container(cfg.features, resolve=True),
+        batch_size=int(cfg.model.batch_size),
+        eval_batch_size=cfg.model.get("eval_batch_size"),
+        num_workers=int(cfg.loader.num_workers),
+        pin_memory=bool(cfg.loader.pin_memory),
+        seed=int(cfg.seed),
+    )
+    if MODEL_LEVEL[name] == "pair":
+        return PairDataModule(
+            **kwargs,
+            context="ctx_xy" in MODELS[name][0].inputs,
+            group_by_episode=bool(cfg.model.get("group_by_episode", False)),
+        )
+    return ObjectDataModule(**kwargs)
+
+
+def model_kwargs(cfg: DictConfig, k_max: int) -> dict:
+    """The model's config fields; `k_max: null` becomes the dataset's K_max."""
+    name = cfg.model.name
+    kwargs = OmegaConf.to_container(cfg.model.net, resolve=True) or {}
+    fields = {f.name for f in dataclasses.fields(MODELS[name][1])}
+    if "k_max" in fields:
+        if kwargs.get("k_max") is None:
+            kwargs["k_max"] = k_max
+        elif int(kwargs["k_max"]) < k_max:
+            raise DataError(
+                f"model {name} has model.net.k_max={kwargs['k_max']} but the data has up to "
+                f"{k_max} keypoints per episode; set model.net.k_max=null"
+            )
+    try:
+        model_config(name, **kwargs)
+    except (TypeError, ValueError) as err:
+        raise DataError(str(err)) from None
+    return kwargs
+
+
+def _pos_weight(value, dm) -> float | None:
+    """`auto`: negatives / positives over the training pairs (balanced BCE)."""
+    if value in (None, "none", "null"):
+        return None
+    if value == "auto":
+        n = dm.tensors.n_keypoints[dm.parts["train"]]
+        pos = float(dm.tensors.adjacency[dm.parts["train"]].sum()) / 2
+        pairs = float((n * (n - 1) // 2).sum())
+        return (pairs - pos) / max(pos, 1.0)
+    return float(value)
+
+
+def _instantiate_all(group: DictConfig | None) -> list:
+    if not group:
+        return []
+    return [instantiate(c) for c in group.values() if c is not None and "_target_" in c]
+
+
+def train(cfg: DictConfig) -> tuple[dict, dict]:
+    """One run. Returns (metrics as written to metrics.json, objects: cfg, datamodule,
+    module, trainer, probs)."""
+    start = time.perf_counter()
+    _quiet_lightning()
+    if cfg.get("threads"):
+        torch.set_num_threads(int(cfg.threads))
+    out_dir = Path(cfg.paths.output_dir)
+    dm = build_datamodule(cfg)
+    dm.setup()  # bad input fails here, before anything is written
+    L.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    counts = dm.pair_counts
+    print(
+        f"pairs ({dm.path.name}, split {dm.split}): "
+        + ", ".join(f"{p} {counts[p]}" for p in ("train", "val", "test")),
+        flush=True,
+    )
+    kwargs = model_kwargs(cfg, dm.k_max)
+    m = cfg.model
+    module = StructureModule(
+        model=m.name,
+        model_kwargs=kwargs,
+        lr=float(m.lr),
+        weight_decay=float(m.weight_decay),
+        scheduler=m.get("scheduler", "cosine"),
+        warmup_epochs=int(m.get("warmup_epochs", 0)),
+        pos_weight=_pos_weight(m.get("pos_weight"), dm),
+        threshold=float(m.get("threshold", 0.5)),
+        features=OmegaConf.to_container(cfg.features, resolve=True),
+        k_max=dm.k_max,
+    )
+    callbacks = _instantiate_all(cfg.get("callbacks"))
+    loggers = _instantiate_all(cfg.get("logger"))
+    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+
+    ckpt_path = None
+    if cfg.get("resume"):
+        last = out_dir / "checkpoints" / "last.ckpt"
+        if last.is_file():
+            ckpt_path = str(last)
+            print(f"resuming from {last}", flush=True)
+        else:
+            print(f"resume=true but {last} does not exist; starting afresh", flush=True)
+    trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path, weights_only=False)
+
+    ckpt_cb = trainer.checkpoint_callback
+    best = getattr(ckpt_cb, "best_model_path", "") if ckpt_cb is not None else ""
+    trainer.test(module, datamodule=dm, ckpt_path=best or None, verbose=False, weights_only=False)
+
+    # -- predictions and metrics over every valid test pair, from the best checkpoint ------
+    test_eps = dm.parts["test"]
+    arrays = dm.episodes.arrays
+    n_kp = arrays["n_keypoints"][test_eps].astype(np.int64)
+    probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
+    adjacency = arrays["adjacency"][test_eps]
+    object_id = arrays["object_id"][test_eps]
+    mean_len = M.link_mean_length(arrays["link_length"][test_eps])
+    threshold = float(m.get("threshold", 0.5))
+    test = M.link_metrics(probs, adjacency, n_kp, threshold)
+    test["inter_structure_fp_rate"] = M.inter_structure_fp_rate(
+        probs, adjacency, n_kp, object_id, threshold
+    )
+    # the epoch checkpointing picked: best val F1, ties to the better AP, then the earlier
+    best_row = max(module.history, key=lambda r: r["val_f1"] + 1e-3 * r["val_ap"], default=None)
+    metrics = {
+        "model": str(m.name),
+        "data": str(cfg.data.name),
+        "kinematics": str(cfg.kinematics.name),
+        "seed": int(cfg.seed),
+        "config_id": config_id(cfg),
+        "trainer": _trainer_choice(cfg),
+        "test": {
+            k: test[k]
+            for k in ("precision", "recall", "f1", "ap", "inter_structure_fp_rate", "n_pairs")
+        },
+        "test_counts": {k: test[k] for k in ("tp", "fp", "fn")},
+        "per_family_f1": M.per_family_f1(
+            probs, adjacency, n_kp, arrays["structure"][test_eps], threshold
+        ),
+        "per_substructure_f1": M.per_family_f1(
+            probs, adjacency, n_kp, arrays["substructure"][test_eps], threshold
+        ),
+        "miss_rate_by_length": M.miss_rate_by_length(
+            probs, arrays["links"][test_eps], mean_len, int(cfg.get("miss_rate_bins", 5)), threshold
+        ),
+        "pair_counts": counts,
+        "episode_counts": {p: int(len(dm.parts[p])) for p in ("train", "val", "test")},
+        "history": module.history,
+        "best_val_f1": best_row["val_f1"] if best_row else None,
+        "best_epoch": best_row["epoch"] if best_row else None,
+        "best_checkpoint": best or None,
+        "epochs": int(trainer.current_epoch),
+        "dataset": str(dm.path),
+        "run_time_s": time.perf_counter() - start,
+        "versions": versions(),
+    }
+    objects = {"cfg": cfg, "datamodule": dm, "module": module, "trainer": trainer, "probs": probs}
+    if not trainer.is_global_zero:  # under DDP every rank tested everything; one writes
+        return metrics, objects
+    write_metrics(out_dir / "metrics.json", metrics)
+    write_predictions(
+        out_dir / "predictions.h5",
+        {
+            "probs": probs,
+            "adjacency": adjacency.astype(np.uint8),
+            "n_keypoints": n_kp.astype(np.int16),
+            "object_id": object_id.astype(np.int16),
+            "links": arrays["links"][test_eps].astype(np.int16),
+            "link_mean_length": mean_len,
+            "structure": arrays["structure"][test_eps],
+            "substructure": arrays["substructure"][test_eps],
+            "episode": test_eps.astype(np.int64),
+            "keypoints": arrays["keypoints"][test_eps].astype(np.float32),
+        },
+        {
+            "model": str(m.name),
+            "data": str(cfg.data.name),
+            "kinematics": str(cfg.kinematics.name),
+            "seed": int(cfg.seed),
+            "dataset": str(dm.path),
+            "threshold": threshold,
+        },
+    )
+    t = metrics["test"]
+    print(
+        f"test {m.name} on {dm.path.name}/{dm.split}: f1 {t['f1']:.4f} precision "
+        f"{t['precision']:.4f} recall {t['recall']:.4f} ap {t['ap']:.4f} "
+        f"({t['n_pairs']} pairs) -> {out_dir / 'metrics.json'}",
+        flush=True,
+    )
+    return metrics, objects
+
+
+def _trainer_choice(cfg: DictConfig) -> str:
+    """The trainer profile's name (from Hydra's choices when running under Hydra)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return str(HydraConfig.get().runtime.choices.get("trainer", "default"))
+    except (ImportError, ValueError):
+        return str(cfg.get("trainer_profile", "default"))

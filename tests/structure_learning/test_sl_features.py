@@ -1,0 +1,93 @@
+import numpy as np
+import pytest
+
+from structure_learning import features as F
+
+
+def test_sine_psd_peaks_at_its_frequency():
+    t = np.arange(200)
+    kp = np.zeros((200, 2, 2))
+    kp[:, 0, 0] = np.sin(2 * np.pi * 0.1 * t)  # 0.1 cycles per frame
+    kp[:, 0, 1] = np.cos(2 * np.pi * 0.25 * t)
+    kp[:, 1] = np.random.default_rng(0).normal(size=(200, 2))
+    cfg = F.FeatureConfig()
+    freqs, _ = F.welch_psd(kp[None], cfg, axis=1)
+    psd = F.keypoint_features(kp, cfg)["psd"]
+    assert psd.shape == (2, 30, 2)  # default nperseg gives 30 bins at T = 200
+    assert freqs[np.argmax(psd[0, :, 0])] == pytest.approx(0.1, abs=freqs[1])  # within one bin
+    assert freqs[np.argmax(psd[0, :, 1])] == pytest.approx(0.25, abs=freqs[1])  # within one bin
+    assert psd.max() == 1.0 and psd.min() == 0.0
+
+
+def test_jerk_is_numpy_gradient_of_a_quadratic():
+    t = np.arange(6.0)
+    x = (t**2)[None, :, None]  # [1, T, 1]
+    # central differences inside (2t exactly), one-sided at the ends
+    assert F.jerk(x, 1, axis=1).ravel().tolist() == [1, 2, 4, 6, 8, 9]
+    assert F.jerk(x, 2, axis=1).ravel().tolist() == [1, 1.5, 2, 2, 1.5, 1]
+
+
+def test_features_scaled_per_signal_and_padding_is_zero():
+    rng = np.random.default_rng(1)
+    kp = rng.normal(size=(2, 40, 4, 2)).astype(np.float32)
+    kp[0, :, 3] = np.nan  # episode 0 has 3 keypoints
+    out = F.episode_features(kp, np.array([3, 4]), F.FeatureConfig(nperseg=16, stride=1))
+    assert out["xy"].shape == (2, 4, 40, 2) and out["psd"].shape == (2, 4, 9, 2)
+    for name in ("xy", "jerk", "psd"):
+        x = out[name]
+        assert np.all(x[0, 3] == 0) and not np.isnan(x).any()
+        assert np.allclose(x[1].min(axis=1), 0) and np.allclose(x[1].max(axis=1), 1)
+    # hand-computed: min-max of the raw x coordinate of keypoint 0
+    raw = kp[1, :, 0, 0].astype(np.float64)
+    expect = (raw - raw.min()) / (raw.max() - raw.min())
+    assert np.allclose(out["xy"][1, 0, :, 0], expect, atol=1e-6)
+
+
+def test_episode_scaling_keeps_the_geometry_between_keypoints():
+    t = np.linspace(0, 1, 40)
+    kp = np.zeros((40, 2, 2))
+    kp[:, 0, 0] = t
+    kp[:, 1, 0] = 2 * t + 1
+    xy = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, scaling="episode", stride=1))["xy"]
+    assert xy.max() == pytest.approx(1.0) and xy.min() == pytest.approx(0.0)
+    # keypoint 1 stays twice as fast as keypoint 0 (per-signal scaling would equalise them)
+    assert np.ptp(xy[1, :, 0]) == pytest.approx(2 * np.ptp(xy[0, :, 0]))
+
+
+def test_stride_keeps_every_nth_frame_after_the_gradient():
+    t = np.arange(40.0)
+    kp = np.stack([t**2, np.sin(t)], -1)[:, None, :]  # [T, 1, 2]
+    full = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, stride=1))
+    every4 = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, stride=4))
+    assert every4["xy"].shape == (1, 10, 2) and every4["psd"].shape == full["psd"].shape
+    assert np.array_equal(every4["psd"], full["psd"])  # the PSD sees every frame
+    # the gradient of t^2 is taken at the full rate: 2t inside, 1 at t = 0
+    raw = F.jerk(kp[None].transpose(0, 2, 1, 3), 1, axis=2)[0, 0, ::4, 0]
+    assert raw[0] == 1.0 and raw[1] == 8.0
+
+
+def test_bad_feature_settings():
+    with pytest.raises(ValueError, match="longer than the episodes"):
+        F.keypoint_features(np.zeros((20, 2, 2)), F.FeatureConfig(nperseg=58))
+    with pytest.raises(ValueError, match="scaling"):
+        F.FeatureConfig(scaling="bogus")
+    with pytest.raises(ValueError, match="unknown feature settings"):
+        F.feature_config({"npersegg": 3})
+
+
+def test_features_are_cached_by_content_and_config(tmp_path):
+    F.clear_memory_cache()
+    kp = np.random.default_rng(2).normal(size=(3, 32, 3, 2))
+    n = np.array([3, 3, 2])
+    kp[2, :, 2] = np.nan
+    cfg = F.FeatureConfig(nperseg=16, cache="file")
+    path = tmp_path / "d.h5"
+    a = F.cached_episode_features(kp, n, cfg, path)
+    assert F.cached_episode_features(kp, n, cfg, path) is a  # memory hit
+    files = list(tmp_path.glob("d.h5.features-*.npz"))
+    assert len(files) == 1
+    F.clear_memory_cache()
+    b = F.cached_episode_features(kp, n, cfg, path)  # from the file
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    c = F.cached_episode_features(kp, n, F.FeatureConfig(nperseg=8, cache="file"), path)
+    assert c["psd"].shape[2] == 5 and len(list(tmp_path.glob("*.npz"))) == 2

@@ -1,0 +1,132 @@
+import pytest
+import torch
+
+from structure_learning.models import (
+    MODEL_INPUTS,
+    MODEL_LEVEL,
+    MODELS,
+    build_model,
+    register_model,
+)
+from structure_learning.models.lstm_baseline import LSTMBaseline, LSTMBaselineConfig
+
+B, K, T, NF = 3, 6, 24, 9
+
+
+def _pair_inputs():
+    g = torch.Generator().manual_seed(0)
+    return {
+        "xy": torch.rand(B, 2, T, 2, generator=g),
+        "jerk": torch.rand(B, 2, T, 2, generator=g),
+        "psd": torch.rand(B, 2, NF, 2, generator=g),
+        "ctx_xy": torch.rand(2, K, T, 2, generator=g),
+        "ctx_jerk": torch.rand(2, K, T, 2, generator=g),
+        "ctx_psd": torch.rand(2, K, NF, 2, generator=g),
+        "ctx_valid": torch.tensor([[1, 1, 1, 1, 0, 0], [1, 1, 1, 1, 1, 1]], dtype=torch.bool),
+        "ctx_index": torch.tensor([0, 1, 1]),
+        "i": torch.tensor([0, 1, 2]),
+        "j": torch.tensor([3, 4, 5]),
+    }
+
+
+def _small(name):
+    kw = {"hidden": 8}
+    if name == "lstm_context":
+        kw.update(k_max=8, context_hidden=4)
+    if name == "transformer":
+        kw.update(d_model=16, feedforward=16, head_dim=8, heads=2)
+    torch.manual_seed(0)
+    return build_model(name, **kw).eval()
+
+
+def test_registry():
+    assert set(MODELS) == {
+        "lstm_baseline",
+        "lstm_jerk",
+        "lstm_freq_jerk",
+        "lstm_context",
+        "transformer",
+    }
+    assert MODEL_LEVEL["transformer"] == "object"
+    assert {MODEL_LEVEL[n] for n in MODELS if n != "transformer"} == {"pair"}
+    with pytest.raises(ValueError, match="has no setting"):
+        build_model("lstm_baseline", hiddn=3)
+    with pytest.raises(ValueError, match="unknown model"):
+        build_model("gpt")
+    register_model("tiny_baseline", LSTMBaseline, LSTMBaselineConfig)
+    try:
+        assert MODEL_LEVEL["tiny_baseline"] == "pair"
+        assert build_model("tiny_baseline", hidden=4).config.hidden == 4
+    finally:
+        for table in (MODELS, MODEL_LEVEL, MODEL_INPUTS):
+            table.pop("tiny_baseline")
+
+
+@pytest.mark.parametrize("name", [n for n in MODELS if MODEL_LEVEL[n] == "pair"])
+def test_pair_models_give_one_logit_per_pair(name):
+    x = _pair_inputs()
+    logits = _small(name)(*(x[k] for k in MODEL_INPUTS[name]))
+    assert logits.shape == (B,) and torch.isfinite(logits).all()
+
+
+def test_lstm_context_ignores_masked_neighbours():
+    net = _small("lstm_context")
+    x = _pair_inputs()
+    ref = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+    y = dict(x)
+    y["ctx_xy"] = x["ctx_xy"].clone()
+    y["ctx_xy"][0, 4:] = 7.0  # padding of episode 0
+    y["ctx_xy"][1, 5] = -3.0  # keypoint 5 of episode 1 is j of the third pair only
+    out = net(*(y[k] for k in MODEL_INPUTS["lstm_context"]))
+    assert torch.allclose(out[0], ref[0]) and torch.allclose(out[2], ref[2])
+    assert not torch.allclose(out[1], ref[1])  # ... but a neighbour of the second pair
+
+
+def _object_inputs(k=K, n_valid=(4, 6, 5)):
+    g = torch.Generator().manual_seed(1)
+    mask = torch.arange(k)[None, :] < torch.tensor(n_valid)[:, None]
+    x = {
+        "xy": torch.rand(len(n_valid), k, T, 2, generator=g),
+        "jerk": torch.rand(len(n_valid), k, T, 2, generator=g),
+        "psd": torch.rand(len(n_valid), k, NF, 2, generator=g),
+    }
+    x = {n: v * mask[:, :, None, None] for n, v in x.items()}  # padding is zero, like the data
+    x["mask"] = mask
+    return x
+
+
+def _run(net, x):
+    return net(x["xy"], x["jerk"], x["psd"], x["mask"])
+
+
+def test_transformer_is_symmetric():
+    logits = _run(_small("transformer"), _object_inputs())
+    assert logits.shape == (B, K, K)
+    assert torch.equal(logits, logits.transpose(1, 2))
+
+
+def test_transformer_is_permutation_equivariant():
+    net = _small("transformer")
+    x = _object_inputs(n_valid=(6, 6, 6))
+    perm = torch.tensor([3, 0, 5, 1, 4, 2])
+    y = {n: v[:, perm] for n, v in x.items()}
+    ref, out = _run(net, x), _run(net, y)
+    assert torch.allclose(out, ref[:, perm][:, :, perm], atol=1e-5)
+    # and the model is not trivially constant
+    assert ref.std() > 1e-4
+
+
+def test_transformer_is_padding_invariant():
+    net = _small("transformer")
+    x = _object_inputs(n_valid=(4, 6, 5))
+    ref = _run(net, x)
+    big = {n: torch.cat([v, torch.zeros_like(v[:, :3])], 1) for n, v in x.items()}  # K 6 -> 9
+    big["xy"][:, 6:] = 5.0  # whatever sits in padded slots must not matter
+    out = _run(net, big)
+    for b, n in enumerate((4, 6, 5)):
+        assert torch.allclose(out[b, :n, :n], ref[b, :n, :n], atol=1e-5)
+    # garbage in the padded keypoints of episode 0 (slots 4, 5) changes nothing either
+    y = dict(x)
+    y["psd"] = x["psd"].clone()
+    y["psd"][0, 4:] = 9.0
+    assert torch.allclose(_run(net, y)[0, :4, :4], ref[0, :4, :4], atol=1e-5)

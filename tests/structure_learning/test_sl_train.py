@@ -1,0 +1,177 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from structure_learning.data import DataError
+from structure_learning.models import MODELS
+from structure_learning.module import load_net
+from structure_learning.training import train
+
+ROOT = Path(__file__).resolve().parents[2]
+CONF_DIR = ROOT / "conf"
+MODEL_NAMES = tuple(MODELS)
+
+
+def test_config_tree_composes():
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        combos = [(m, "unseen", "fixed") for m in MODEL_NAMES]
+        combos += [("transformer", d, k) for d in ("seen", "multi") for k in ("fixed", "dynamic")]
+        for model, data, kin in combos:
+            cfg = compose(
+                "train", overrides=[f"model={model}", f"data={data}", f"kinematics={kin}"]
+            )
+            assert cfg.model.name == model and cfg.data.name == data
+            assert cfg.data.file == f"{'multi_' if data == 'multi' else ''}{kin}.h5"
+            assert cfg.data.split == ("seen" if data == "seen" else "unseen")
+        for trainer in ("default", "gpu", "ddp", "quick"):
+            cfg = compose("train", overrides=[f"trainer={trainer}"])
+            assert cfg.trainer._target_ == "lightning.pytorch.Trainer"
+        assert cfg.trainer.accelerator == "cpu"  # quick stays on the CPU
+        for launcher, target in [("joblib", "JoblibLauncher"), ("submitit_slurm", "SlurmLauncher")]:
+            cfg = compose(
+                "train", overrides=[f"hydra/launcher={launcher}"], return_hydra_config=True
+            )
+            assert cfg.hydra.launcher._target_.endswith(target)
+        cfg = compose("train", overrides=["logger=none", "callbacks=none"])
+        assert not cfg.logger and not cfg.callbacks
+
+
+@pytest.mark.parametrize("data", ["seen", "unseen", "multi"])
+@pytest.mark.parametrize("model", MODEL_NAMES)
+def test_fast_dev_run(make_cfg, model, data, tmp_path):
+    cfg = make_cfg(model, f"data={data}", "trainer.fast_dev_run=true")
+    metrics, objects = train(cfg)
+    assert 0.0 <= metrics["test"]["f1"] <= 1.0 and metrics["model"] == model
+    assert set(metrics["pair_counts"]) == {"train", "val", "test"}
+    with h5py.File(tmp_path / "run" / "predictions.h5") as f:
+        probs = f["probs"][()]
+        assert probs.shape[0] == len(objects["datamodule"].parts["test"])
+        assert np.array_equal(probs, probs.transpose(0, 2, 1))
+        n = f["n_keypoints"][()]
+        r = np.arange(probs.shape[1])
+        pad = r[None, :] >= n[:, None]  # [N, K]
+        outside = pad[:, :, None] | pad[:, None, :] | (r[:, None] == r[None, :])
+        assert not probs[outside].any()  # padding and diagonal
+        assert probs[~outside].min() > 0
+    if data == "multi":
+        assert metrics["test"]["inter_structure_fp_rate"] is not None
+    else:
+        assert metrics["test"]["inter_structure_fp_rate"] is None
+
+
+OVERFIT = [
+    "data.split=tiny",  # train = val = test
+    "features.stride=1",  # the tiny episodes have only 32 frames
+    "callbacks.early_stopping.patience=1000",
+    "model.scheduler=none",
+    "logger=none",
+    "trainer.check_val_every_n_epoch=10",
+]
+
+
+@pytest.mark.parametrize(
+    "model, extra",
+    [
+        (
+            "lstm_freq_jerk",
+            [
+                "trainer.max_epochs=200",
+                "model.lr=0.01",
+                "model.batch_size=16",
+                "model.net.hidden=32",
+                "model.net.dense=32",
+            ],
+        ),
+        (
+            "transformer",
+            [
+                "trainer.max_epochs=120",
+                "model.lr=0.005",
+                "model.batch_size=2",
+                "model.warmup_epochs=0",
+            ],
+        ),
+    ],
+)
+def test_overfits_a_tiny_dataset(make_cfg, tiny_dir, model, extra):
+    metrics, _ = train(make_cfg(model, *OVERFIT, *extra, data=tiny_dir))
+    assert metrics["test"]["f1"] == 1.0, [h["val_f1"] for h in metrics["history"]]
+
+
+def test_same_seed_same_metrics_and_resume_matches(make_cfg, tmp_path):
+    common = ["data=seen", "trainer.max_epochs=4", "logger=none"]
+    a, objects = train(make_cfg("lstm_baseline", *common, out="a"))
+    b, _ = train(make_cfg("lstm_baseline", *common, out="b"))
+    # the checkpoint alone rebuilds the plain model, which reproduces predictions.h5
+    net, info = load_net(a["best_checkpoint"])
+    assert info["model"] == "lstm_baseline" and info["features"]["nperseg"] == 16
+    batch = next(iter(objects["datamodule"].test_dataloader()))
+    with torch.no_grad():
+        p = torch.sigmoid(net(*(batch[k] for k in info["inputs"]))).numpy()
+    with h5py.File(tmp_path / "a" / "predictions.h5") as f:
+        row = {int(e): r for r, e in enumerate(f["episode"][()])}
+        probs = f["probs"][()]
+    rows = [row[int(e)] for e in batch["episode"]]
+    assert np.allclose(probs[rows, batch["i"].numpy(), batch["j"].numpy()], p, atol=1e-6)
+    strip = ("run_time_s", "best_checkpoint")
+    assert {k: v for k, v in a.items() if k not in strip} == {
+        k: v for k, v in b.items() if k not in strip
+    }
+    # interrupted after 2 of 4 epochs (one step each), resumed: same numbers as uninterrupted
+    first, _ = train(make_cfg("lstm_baseline", *common, "trainer.max_steps=2", out="c"))
+    assert len(first["history"]) == 2
+    c, _ = train(make_cfg("lstm_baseline", *common, "resume=true", out="c"))
+    assert c["history"] == a["history"] and c["test"] == a["test"]
+    assert json.loads((tmp_path / "c" / "metrics.json").read_text())["test"] == a["test"]
+    assert a["config_id"] == c["config_id"]
+    d, _ = train(make_cfg("lstm_baseline", *common, "seed=1", out="d"))
+    assert d["config_id"] == a["config_id"] and d["history"] != a["history"]
+
+
+def test_bad_input_errors(make_cfg, data_dir, tmp_path):
+    cfg = make_cfg("lstm_context", "model.net.k_max=3")
+    with pytest.raises(DataError, match="k_max=3"):
+        train(cfg)
+    cfg = make_cfg("transformer", "data.split=bogus")
+    with pytest.raises(DataError, match="split 'bogus' does not exist"):
+        train(cfg)
+    old = tmp_path / "old"
+    old.mkdir()
+    with h5py.File(data_dir / "fixed.h5") as src, h5py.File(old / "fixed.h5", "w") as dst:
+        for k in src:
+            src.copy(k, dst)
+        dst.attrs["schema_version"] = 99
+    cfg = make_cfg("transformer", f"paths.data_dir={old}")
+    with pytest.raises(DataError, match="schema_version 99"):
+        train(cfg)
+
+
+def test_missing_dataset_is_one_line_and_exit_2(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "train.py", f"paths.data_dir={tmp_path}", f"hydra.run.dir={tmp_path}/r"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert lines == [
+        f"error: dataset file {tmp_path}/fixed.h5 does not exist; make it with "
+        "`make dataset (or: python -m arms dataset=fixed)`"
+    ]
+
+
+def test_resolved_config_is_saved(make_cfg, tmp_path):
+    cfg = make_cfg("lstm_jerk", "trainer.fast_dev_run=true", "logger=none")
+    train(cfg)
+    saved = OmegaConf.load(tmp_path / "run" / "config.yaml")
+    assert saved.model.name == "lstm_jerk" and saved.features.nperseg == 16
