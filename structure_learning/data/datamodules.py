@@ -69,7 +69,7 @@ class PairBatches(Dataset):
 class ObjectBatches(Dataset):
     """Indexed by a list of sample numbers (episodes of the part); returns a batch dict:
     xy, jerk [B, K, T, 2]; psd [B, K, F, 2]; mask bool [B, K]; adjacency float [B, K, K];
-    episode int64 [B]."""
+    episode int64 [B]; keypoints [B, K, T_raw, 2], raw positions (NaN in padding)."""
 
     def __init__(self, tensors: EpisodeTensors, episodes: np.ndarray):
         self.t = tensors
@@ -87,6 +87,7 @@ class ObjectBatches(Dataset):
             "mask": self.t.valid[ep],
             "adjacency": self.t.adjacency[ep].float(),
             "episode": ep,
+            "keypoints": self.t.keypoints[ep],
         }
 
 

@@ -41,7 +41,8 @@ class EpisodeTensors:
     """All episodes of a file as tensors (K = K_max, F = frequency bins).
 
     xy, jerk: float32 [N, K, T, 2]; psd: float32 [N, K, F, 2]; valid: bool [N, K];
-    adjacency: uint8 [N, K, K]; n_keypoints: int64 [N].
+    adjacency: uint8 [N, K, K]; n_keypoints: int64 [N]; keypoints: float32 [N, K, T_raw, 2],
+    the raw positions at full frame rate (NaN in padding), for models that read geometry.
     """
 
     xy: torch.Tensor
@@ -50,6 +51,7 @@ class EpisodeTensors:
     valid: torch.Tensor
     adjacency: torch.Tensor
     n_keypoints: torch.Tensor
+    keypoints: torch.Tensor | None = None
 
     @property
     def k_max(self) -> int:
@@ -71,6 +73,9 @@ def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTens
         valid=torch.from_numpy(np.arange(k)[None, :] < n_kp[:, None]),
         adjacency=torch.from_numpy(np.asarray(episodes["adjacency"], dtype=np.uint8)),
         n_keypoints=torch.from_numpy(n_kp),
+        keypoints=torch.from_numpy(
+            np.ascontiguousarray(np.asarray(episodes["keypoints"], dtype=np.float32).swapaxes(1, 2))
+        ),
     )
 
 

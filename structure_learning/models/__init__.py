@@ -1,4 +1,4 @@
-"""The five thesis models as plain `nn.Module`s, and a registry to build them by name.
+"""The thesis models and newer ones as plain `nn.Module`s, and a registry to build them by name.
 
     build_model(name, **kwargs) -> nn.Module     kwargs are the fields of the model's config
     MODEL_LEVEL[name] -> "pair" | "object"
@@ -18,6 +18,8 @@ to [0, 1]. Forward signatures (B batch, T frames, F frequency bins, K keypoint s
                     indices (masked out of the context)                          -> logits [B]
     transformer     forward(xy, jerk, psd, mask)     xy, jerk [B, K, T, 2], psd [B, K, F, 2],
                     mask [B, K] bool (True = real keypoint)                -> logits [B, K, K]
+    relational      forward(keypoints, mask)         keypoints [B, K, T, 2] raw positions (NaN =
+                    missing), mask [B, K]                                  -> logits [B, K, K]
 
 Pair models see the pair (i, j) with i < j as member 0 and 1 of dimension 2. The logits of the
 transformer are symmetric; only the upper triangle of the valid block is trained on.
@@ -34,6 +36,7 @@ from structure_learning.models.lstm_baseline import LSTMBaseline, LSTMBaselineCo
 from structure_learning.models.lstm_context import LSTMContext, LSTMContextConfig
 from structure_learning.models.lstm_freq_jerk import LSTMFreqJerk, LSTMFreqJerkConfig
 from structure_learning.models.lstm_jerk import LSTMJerk, LSTMJerkConfig
+from structure_learning.models.relational import Relational, RelationalConfig
 from structure_learning.models.transformer import Transformer, TransformerConfig
 
 #: name -> (module class, config dataclass)
@@ -43,6 +46,7 @@ MODELS: dict[str, tuple[type[nn.Module], type]] = {
     "lstm_freq_jerk": (LSTMFreqJerk, LSTMFreqJerkConfig),
     "lstm_context": (LSTMContext, LSTMContextConfig),
     "transformer": (Transformer, TransformerConfig),
+    "relational": (Relational, RelationalConfig),
 }
 MODEL_LEVEL: dict[str, str] = {name: cls.level for name, (cls, _) in MODELS.items()}
 MODEL_INPUTS: dict[str, tuple[str, ...]] = {name: cls.inputs for name, (cls, _) in MODELS.items()}

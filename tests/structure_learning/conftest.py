@@ -34,6 +34,7 @@ SMALL_NETS = {
         "model.net.head_dim=8",
         "model.net.heads=2",
     ],
+    "relational": ["model.net.hidden=8", "model.net.message_layers=1"],
 }
 MODEL_NAMES = tuple(SMALL_NETS)
 

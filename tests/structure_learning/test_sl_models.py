@@ -46,9 +46,11 @@ def test_registry():
         "lstm_freq_jerk",
         "lstm_context",
         "transformer",
+        "relational",
     }
     assert MODEL_LEVEL["transformer"] == "object"
-    assert {MODEL_LEVEL[n] for n in MODELS if n != "transformer"} == {"pair"}
+    assert MODEL_LEVEL["relational"] == "object"
+    assert {MODEL_LEVEL[n] for n in MODELS if n not in ("transformer", "relational")} == {"pair"}
     with pytest.raises(ValueError, match="has no setting"):
         build_model("lstm_baseline", hiddn=3)
     with pytest.raises(ValueError, match="unknown model"):

@@ -1,0 +1,18 @@
+# beyond the thesis: invariant pair evidence (distance statistics, radial/tangential relative
+# velocity, spectra of the distance) -> edge MLP -> edge/node and triangle message passing ->
+# one logit per pair (structure_learning/models/relational.py). Reads raw positions.
+name: relational
+net:
+  hidden: 64
+  message_layers: 3
+  spectral_bands: 8
+  dropout: 0.0
+batch_size: 32         # episodes
+eval_batch_size: 64
+group_by_episode: false
+lr: 3.0e-3
+weight_decay: 1.0e-4
+scheduler: cosine
+warmup_epochs: 1
+pos_weight: null
+threshold: 0.5
