@@ -139,7 +139,7 @@ def _as_episodes(keypoints) -> tuple[list, bool]:
 
 def infer_structure(
     keypoints,
-    model: str = "rigidity",
+    model: str | None = None,
     threshold: float = 0.5,
     names: list[str] | None = None,
     checkpoint: str | None = None,
@@ -148,7 +148,8 @@ def infer_structure(
     """Infer which keypoints are linked.
 
     keypoints: [T, K, 2] for one episode, or a list of them / an array [N, T, K, 2] for many.
-    model: a name from `structure-learning models` (`rigidity` needs no training).
+    model: a name from `structure-learning models`; None takes the default, the shipped
+    `relational` model (`rigidity`, which needs no training, where it is absent).
     checkpoint: a packaged model file instead of `model`. threshold: the probability at which
     a pair counts as linked. names: keypoint names (one episode, or shared by all).
     Returns a StructureResult, or a list of them for a batch. Raises InputError (a

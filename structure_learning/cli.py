@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     which.add_argument(
         "--model",
         default=None,
-        help="model name from `structure-learning models` (default: rigidity)",
+        help="model name from `structure-learning models` (default: relational, the shipped "
+        "trained model; rigidity where it is absent)",
     )
     which.add_argument("--checkpoint", metavar="PATH", help="a packaged model file (.pt)")
     p.add_argument(

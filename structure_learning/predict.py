@@ -248,6 +248,8 @@ class TrainedPredictor(Predictor):
             kp[r, :, : x.shape[1]] = x
         feats = episode_features(kp, n_kp, self.packaged.feature_config)
         feats = {k: torch.from_numpy(v).to(self.device) for k, v in feats.items()}
+        # raw positions [R, K, T, 2] for models that read geometry (NaN in padding)
+        feats["keypoints"] = torch.from_numpy(kp.swapaxes(1, 2).astype(np.float32)).to(self.device)
         valid = torch.from_numpy(np.arange(k_max)[None] < n_kp[:, None]).to(self.device)
         with torch.inference_mode():
             if self.level == "object":
@@ -261,7 +263,8 @@ class TrainedPredictor(Predictor):
         n = valid.shape[0]
         for s in range(0, n, self.batch_episodes):
             args = {
-                name: feats[name][s : s + self.batch_episodes] for name in ("xy", "jerk", "psd")
+                name: feats[name][s : s + self.batch_episodes]
+                for name in ("xy", "jerk", "psd", "keypoints")
             }
             args["mask"] = valid[s : s + self.batch_episodes]
             logits = self.network(*[args[name] for name in self.inputs])
@@ -347,18 +350,27 @@ def available_models() -> list[dict]:
     return rows
 
 
+def default_model() -> str:
+    """`relational` when its packaged file is shipped (the most accurate model), else `rigidity`."""
+    from structure_learning.checkpoints import pretrained_files
+
+    return "relational" if "relational" in pretrained_files() else "rigidity"
+
+
 def load_predictor(model: str | None = None, checkpoint: str | None = None) -> Predictor:
-    """The predictor for `--model NAME` or `--checkpoint PATH` (default: `rigidity`)."""
+    """The predictor for `--model NAME` or `--checkpoint PATH`.
+
+    The default is the shipped `relational` model, or `rigidity` where it is not installed."""
     from structure_learning import checkpoints
 
     if checkpoint is not None:
         return predictor_from_packaged(checkpoints.load_packaged(checkpoint))
-    model = model or "rigidity"
+    shipped = checkpoints.pretrained_files()
+    model = model or default_model()
     if model in PHYSICS_MODELS:
         return RigidityPredictor(
             name=model, description=PHYSICS_MODELS[model], tree=model == "rigidity_tree"
         )
-    shipped = checkpoints.pretrained_files()
     if model in shipped:
         return predictor_from_packaged(checkpoints.load_packaged(shipped[model]))
     names = [m["name"] for m in available_models()]

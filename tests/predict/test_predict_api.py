@@ -18,9 +18,16 @@ def test_one_episode():
     np.testing.assert_array_equal(r.adjacency, chain_adjacency(4))
     assert r.probabilities.shape == (5, 5) and r.names == ["0", "1", "2", "3", "4"]
     assert sorted((i, j) for i, j, _ in r.edges) == [(0, 1), (1, 2), (2, 3), (3, 4)]
-    assert r.model == "rigidity" and r.checkpoint_sha256 is None
+    # the default is the shipped relational model, its weights identified by their checksum
+    assert r.model == "relational" and len(r.checkpoint_sha256) == 64
     d = r.to_dict()
     assert d["adjacency"] == chain_adjacency(4).tolist()
+
+
+def test_physics_model_has_no_checkpoint():
+    r = infer_structure(chain(4), model="rigidity")
+    np.testing.assert_array_equal(r.adjacency, chain_adjacency(4))
+    assert r.model == "rigidity" and r.checkpoint_sha256 is None
 
 
 def test_batch_is_a_list_and_matches_single_calls():

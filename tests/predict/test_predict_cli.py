@@ -58,7 +58,7 @@ def test_predict_writes_json_summary_and_picture(chain_file, tmp_path, capsys):
         "input",
     ):
         assert key in doc
-    assert doc["model"] == "rigidity" and doc["threshold"] == 0.5
+    assert doc["model"] == "relational" and doc["threshold"] == 0.5
     assert doc["names"] == ["a", "b", "c", "d"]
     adj, p = np.array(doc["adjacency"]), np.array(doc["probabilities"])
     np.testing.assert_array_equal(adj, adj.T)
@@ -99,10 +99,11 @@ def test_several_individuals_as_one_scene_or_one(tmp_path, capsys):
     for who, x in (("ann", a), ("bob", b)):
         rows += [f"{t},k{k},{x[t, k, 0]},{x[t, k, 1]},{who}" for t in range(60) for k in range(3)]
     (tmp_path / "two.csv").write_text("\n".join(rows) + "\n")
-    rc, _, _ = run(["predict", tmp_path / "two.csv", "--out", tmp_path / "r.json"], capsys)
+    rigid = ["--model", "rigidity"]
+    rc, _, _ = run(["predict", tmp_path / "two.csv", "--out", tmp_path / "r.json", *rigid], capsys)
     doc = json.loads((tmp_path / "r.json").read_text())
     assert rc == 0 and doc["object_id"] == [0, 0, 0, 1, 1, 1] and len(doc["names"]) == 6
-    rc, stdout, _ = run(["predict", tmp_path / "two.csv", "--individual", "bob"], capsys)
+    rc, stdout, _ = run(["predict", tmp_path / "two.csv", "--individual", "bob", *rigid], capsys)
     assert rc == 0 and "3 keypoints, 2 links" in stdout and "k0 - k1" in stdout
 
 
@@ -122,7 +123,8 @@ def _save(tmp_path, x, name="a.npy"):
 BAD_ARRAYS = {
     "not [T, K, 2]": (lambda: np.zeros((50, 4, 3)), "shape [T, K, 2]"),
     "K < 2": (lambda: chain(3)[:, :1], "at least 2 keypoints"),
-    "T below the minimum": (lambda: chain(3)[:10], "at least 20 frames; got 10"),
+    # the minimum is the model's (58 frames, the Welch segment, for the default relational)
+    "T below the minimum": (lambda: chain(3)[:10], "frames; got 10"),
     "NaN keypoint": (
         lambda: np.where(np.arange(4)[None, :, None] == 2, np.nan, chain(3)),
         "keypoint '2' is missing (NaN) in every frame",
@@ -222,7 +224,7 @@ def test_console_script_end_to_end(chain_file, tmp_path):
         text=True,
     )
     assert ok.returncode == 0, ok.stderr
-    assert json.loads((tmp_path / "r.json").read_text())["model"] == "rigidity"
+    assert json.loads((tmp_path / "r.json").read_text())["model"] == "relational"
     bad = subprocess.run(
         [_script(), "predict", str(tmp_path / "nope.csv")], capture_output=True, text=True
     )
