@@ -28,6 +28,9 @@ from structure_learning.results import config_id, versions, write_metrics, write
 
 log = logging.getLogger(__name__)
 
+#: models that need no training (structure_learning/models/rigidity.py)
+PHYSICS_MODELS = ("rigidity", "rigidity_tree")
+
 
 def _dirname(overrides: str) -> str:
     """A run directory name from Hydra's override_dirname ('' -> 'default')."""
@@ -117,6 +120,8 @@ def _instantiate_all(group: DictConfig | None) -> list:
 def train(cfg: DictConfig) -> tuple[dict, dict]:
     """One run. Returns (metrics as written to metrics.json, objects: cfg, datamodule,
     module, trainer, probs)."""
+    if str(cfg.model.name) in PHYSICS_MODELS:
+        return fit_physics(cfg)
     start = time.perf_counter()
     _quiet_lightning()
     if cfg.get("threads"):
@@ -167,9 +172,50 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
 
     # -- predictions and metrics over every valid test pair, from the best checkpoint ------
     test_eps = dm.parts["test"]
-    arrays = dm.episodes.arrays
-    n_kp = arrays["n_keypoints"][test_eps].astype(np.int64)
+    n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)
     probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
+    # the epoch checkpointing picked: best val F1, ties to the better AP, then the earlier
+    best_row = max(module.history, key=lambda r: r["val_f1"] + 1e-3 * r["val_ap"], default=None)
+    training = {
+        "history": module.history,
+        "best_val_f1": best_row["val_f1"] if best_row else None,
+        "best_epoch": best_row["epoch"] if best_row else None,
+        "best_checkpoint": best or None,
+        "epochs": int(trainer.current_epoch),
+    }
+    metrics = evaluate_and_write(
+        cfg,
+        dm.path,
+        dm.split,
+        dm.episodes,
+        dm.parts,
+        probs,
+        training,
+        start,
+        write=trainer.is_global_zero,  # under DDP every rank tested everything; one writes
+    )
+    objects = {"cfg": cfg, "datamodule": dm, "module": module, "trainer": trainer, "probs": probs}
+    return metrics, objects
+
+
+def evaluate_and_write(
+    cfg: DictConfig,
+    path: Path,
+    split: str,
+    episodes,
+    parts: dict[str, np.ndarray],
+    probs: np.ndarray,
+    training: dict,
+    start: float,
+    write: bool = True,
+) -> dict:
+    """Test metrics of `probs` [N_test, K, K] over every valid pair of the test part; writes
+    `metrics.json` and `predictions.h5` into `paths.output_dir` (when `write`)."""
+    out_dir = Path(cfg.paths.output_dir)
+    m = cfg.model
+    test_eps = parts["test"]
+    arrays = episodes.arrays
+    n_kp = arrays["n_keypoints"][test_eps].astype(np.int64)
     adjacency = arrays["adjacency"][test_eps]
     object_id = arrays["object_id"][test_eps]
     mean_len = M.link_mean_length(arrays["link_length"][test_eps])
@@ -178,8 +224,6 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     test["inter_structure_fp_rate"] = M.inter_structure_fp_rate(
         probs, adjacency, n_kp, object_id, threshold
     )
-    # the epoch checkpointing picked: best val F1, ties to the better AP, then the earlier
-    best_row = max(module.history, key=lambda r: r["val_f1"] + 1e-3 * r["val_ap"], default=None)
     metrics = {
         "model": str(m.name),
         "data": str(cfg.data.name),
@@ -201,20 +245,15 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         "miss_rate_by_length": M.miss_rate_by_length(
             probs, arrays["links"][test_eps], mean_len, int(cfg.get("miss_rate_bins", 5)), threshold
         ),
-        "pair_counts": counts,
-        "episode_counts": {p: int(len(dm.parts[p])) for p in ("train", "val", "test")},
-        "history": module.history,
-        "best_val_f1": best_row["val_f1"] if best_row else None,
-        "best_epoch": best_row["epoch"] if best_row else None,
-        "best_checkpoint": best or None,
-        "epochs": int(trainer.current_epoch),
-        "dataset": str(dm.path),
+        "pair_counts": _pair_counts(arrays["n_keypoints"], parts),
+        "episode_counts": {p: int(len(parts[p])) for p in ("train", "val", "test")},
+        **training,
+        "dataset": str(path),
         "run_time_s": time.perf_counter() - start,
         "versions": versions(),
     }
-    objects = {"cfg": cfg, "datamodule": dm, "module": module, "trainer": trainer, "probs": probs}
-    if not trainer.is_global_zero:  # under DDP every rank tested everything; one writes
-        return metrics, objects
+    if not write:
+        return metrics
     write_metrics(out_dir / "metrics.json", metrics)
     write_predictions(
         out_dir / "predictions.h5",
@@ -235,18 +274,63 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
             "data": str(cfg.data.name),
             "kinematics": str(cfg.kinematics.name),
             "seed": int(cfg.seed),
-            "dataset": str(dm.path),
+            "dataset": str(path),
             "threshold": threshold,
         },
     )
     t = metrics["test"]
     print(
-        f"test {m.name} on {dm.path.name}/{dm.split}: f1 {t['f1']:.4f} precision "
+        f"test {m.name} on {path.name}/{split}: f1 {t['f1']:.4f} precision "
         f"{t['precision']:.4f} recall {t['recall']:.4f} ap {t['ap']:.4f} "
         f"({t['n_pairs']} pairs) -> {out_dir / 'metrics.json'}",
         flush=True,
     )
-    return metrics, objects
+    return metrics
+
+
+def _pair_counts(n_keypoints: np.ndarray, parts: dict[str, np.ndarray]) -> dict[str, int]:
+    n = np.asarray(n_keypoints, dtype=np.int64)
+    return {p: int((n[idx] * (n[idx] - 1) // 2).sum()) for p, idx in parts.items()}
+
+
+def fit_physics(cfg: DictConfig) -> tuple[dict, dict]:
+    """A physics baseline run (`model=rigidity` or `rigidity_tree`): no training; the cv
+    threshold is fitted on the train and validation parts (or given as
+    `model.cv_threshold`), then the test part is scored like any trained model."""
+    from structure_learning.data.episodes import load_episodes, split_indices
+    from structure_learning.models import rigidity
+
+    start = time.perf_counter()
+    path = dataset_path(cfg)
+    split = str(cfg.data.split)
+    episodes = load_episodes(path)
+    parts = split_indices(episodes, split)
+    out_dir = Path(cfg.paths.output_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    arrays = episodes.arrays
+    fit_on = np.concatenate([parts["train"], parts["val"]])
+    cv_threshold = cfg.model.get("cv_threshold", "fit")
+    if cv_threshold == "fit":
+        cv_threshold = rigidity.fit_threshold(
+            {k: arrays[k][fit_on] for k in ("keypoints", "adjacency", "n_keypoints")}
+        )
+    cv_threshold = float(cv_threshold)
+    test_kp = arrays["keypoints"][parts["test"]]
+    if cfg.model.name == "rigidity_tree":
+        probs = rigidity.rigidity_tree_probs(test_kp, cv_threshold)
+    else:
+        probs = rigidity.rigidity_probs(test_kp, cv_threshold)
+    counts = _pair_counts(arrays["n_keypoints"], parts)
+    print(
+        f"pairs ({path.name}, split {split}): "
+        + ", ".join(f"{p} {counts[p]}" for p in ("train", "val", "test"))
+        + f"; cv threshold {cv_threshold:.3g}",
+        flush=True,
+    )
+    training = {"history": [], "best_val_f1": None, "cv_threshold": cv_threshold, "epochs": 0}
+    metrics = evaluate_and_write(cfg, path, split, episodes, parts, probs, training, start)
+    return metrics, {"cfg": cfg, "probs": probs}
 
 
 def _trainer_choice(cfg: DictConfig) -> str:
