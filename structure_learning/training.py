@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from structure_learning import metrics as M
 from structure_learning.data import DataError, ObjectDataModule, PairDataModule
+from structure_learning.data.episodes import pair_counts
 from structure_learning.models import MODEL_LEVEL, MODELS, model_config
 from structure_learning.module import StructureModule
 from structure_learning.results import config_id, versions, write_metrics, write_predictions
@@ -245,7 +246,7 @@ def evaluate_and_write(
         "miss_rate_by_length": M.miss_rate_by_length(
             probs, arrays["links"][test_eps], mean_len, int(cfg.get("miss_rate_bins", 5)), threshold
         ),
-        "pair_counts": _pair_counts(arrays["n_keypoints"], parts),
+        "pair_counts": pair_counts(arrays["n_keypoints"], parts),
         "episode_counts": {p: int(len(parts[p])) for p in ("train", "val", "test")},
         **training,
         "dataset": str(path),
@@ -288,11 +289,6 @@ def evaluate_and_write(
     return metrics
 
 
-def _pair_counts(n_keypoints: np.ndarray, parts: dict[str, np.ndarray]) -> dict[str, int]:
-    n = np.asarray(n_keypoints, dtype=np.int64)
-    return {p: int((n[idx] * (n[idx] - 1) // 2).sum()) for p, idx in parts.items()}
-
-
 def fit_physics(cfg: DictConfig) -> tuple[dict, dict]:
     """A physics baseline run (`model=rigidity` or `rigidity_tree`): no training; the cv
     threshold is fitted on the train and validation parts (or given as
@@ -321,7 +317,7 @@ def fit_physics(cfg: DictConfig) -> tuple[dict, dict]:
         probs = rigidity.rigidity_tree_probs(test_kp, cv_threshold)
     else:
         probs = rigidity.rigidity_probs(test_kp, cv_threshold)
-    counts = _pair_counts(arrays["n_keypoints"], parts)
+    counts = pair_counts(arrays["n_keypoints"], parts)
     print(
         f"pairs ({path.name}, split {split}): "
         + ", ".join(f"{p} {counts[p]}" for p in ("train", "val", "test"))

@@ -17,6 +17,7 @@ from structure_learning.data.episodes import (
     EpisodeTensors,
     episode_tensors,
     load_episodes,
+    pair_counts,
     pair_triples,
     split_indices,
 )
@@ -153,8 +154,7 @@ class EpisodeDataModule(L.LightningDataModule):
 
     @property
     def pair_counts(self) -> dict[str, int]:
-        n = self.tensors.n_keypoints
-        return {p: int((n[self.parts[p]] * (n[self.parts[p]] - 1) // 2).sum()) for p in SPLIT_PARTS}
+        return pair_counts(self.tensors.n_keypoints.numpy(), {p: self.parts[p] for p in SPLIT_PARTS})
 
     def _loader(self, part: str, shuffle: bool) -> DataLoader:
         ds = self.datasets[part]

@@ -79,6 +79,12 @@ def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTens
     )
 
 
+def pair_counts(n_keypoints, parts: dict[str, np.ndarray]) -> dict[str, int]:
+    """Unordered keypoint pairs in each part: sum of n (n - 1) / 2 over its episodes."""
+    n = np.asarray(n_keypoints, dtype=np.int64)
+    return {p: int((n[idx] * (n[idx] - 1) // 2).sum()) for p, idx in parts.items()}
+
+
 def split_indices(episodes: Episodes, split: str) -> dict[str, np.ndarray]:
     """Episode indices of train, val and test of `split`; one-line DataError if unusable."""
     try:
