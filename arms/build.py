@@ -22,6 +22,12 @@ from arms.families import Blueprint
 
 TEMPLATE = Path(__file__).resolve().parent.parent / "mjcf_templates" / "scene.xml"
 LINK_RADIUS = 0.012
+#: the joints of a free base, in qpos order: (type, axis in the base's frame at yaw 0)
+BASE_JOINTS = {
+    "base_x": (mujoco.mjtJoint.mjJNT_SLIDE, [1.0, 0.0, 0.0]),
+    "base_y": (mujoco.mjtJoint.mjJNT_SLIDE, [0.0, 1.0, 0.0]),
+    "base_yaw": (mujoco.mjtJoint.mjJNT_HINGE, [0.0, 0.0, 1.0]),
+}
 
 
 @lru_cache(maxsize=1)
@@ -45,8 +51,12 @@ def _capsule(a, b) -> tuple[list[float], list[float], list[float]]:
     return [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.0], quat, [LINK_RADIUS, max(half, 1e-4), 0]
 
 
-def arm_spec(bp: Blueprint, dynamic: bool) -> mujoco.MjSpec:
-    """The MjSpec of one arm; dynamic arms carry a slide joint on every node body."""
+def arm_spec(bp: Blueprint, dynamic: bool, free_base: bool = False) -> mujoco.MjSpec:
+    """The MjSpec of one arm; dynamic arms carry a slide joint on every node body.
+
+    A free base carries the planar joints `BASE_JOINTS` (slides along its own x and y, then a
+    hinge about z at its origin), which the episode drives along a path of its own.
+    """
     spec = mujoco.MjSpec()
     spec.compiler.degree = False
     bodies: dict[str, mujoco.MjsBody] = {}
@@ -54,6 +64,9 @@ def arm_spec(bp: Blueprint, dynamic: bool) -> mujoco.MjSpec:
         parent = spec.worldbody if b.parent is None else bodies[b.parent]
         body = parent.add_body(name=b.name, pos=[b.pos[0], b.pos[1], 0.0], quat=_quat_z(b.angle))
         bodies[b.name] = body
+        if b.parent is None and free_base:
+            for name, (kind, axis) in BASE_JOINTS.items():
+                body.add_joint(name=name, type=kind, axis=axis)
         if b.slide and dynamic:
             body.add_joint(
                 name=f"{b.name}_{b.slide}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0]
@@ -84,25 +97,28 @@ def arm_spec(bp: Blueprint, dynamic: bool) -> mujoco.MjSpec:
     return spec
 
 
-def scene_spec(bps: list[Blueprint], poses: np.ndarray, dynamic: bool) -> mujoco.MjSpec:
+def scene_spec(
+    bps: list[Blueprint], poses: np.ndarray, dynamic: bool, free_base: bool = False
+) -> mujoco.MjSpec:
     """The scene template with every arm attached under prefix `o<i>/` at pose (x, y, yaw)."""
     spec = _template().copy()  # a copy costs far less than parsing the file again
     spec.compiler.degree = False
     for o, bp in enumerate(bps):
         x, y, yaw = (float(v) for v in poses[o])
         frame = spec.worldbody.add_frame(pos=[x, y, 0.0], quat=_quat_z(yaw))
-        spec.attach(_cached_arm_spec(bp, dynamic).copy(), prefix=f"o{o}/", frame=frame)
+        arm = _cached_arm_spec(bp, dynamic, free_base).copy()
+        spec.attach(arm, prefix=f"o{o}/", frame=frame)
     return spec
 
 
 _ARM_SPECS: dict[tuple, mujoco.MjSpec] = {}
 
 
-def _cached_arm_spec(bp: Blueprint, dynamic: bool) -> mujoco.MjSpec:
+def _cached_arm_spec(bp: Blueprint, dynamic: bool, free_base: bool) -> mujoco.MjSpec:
     """The MjSpec of the first arm seen of this topology: `set_geometry` writes the sizes."""
-    key = (bp.family, bp.substructure, dynamic)
+    key = (bp.family, bp.substructure, dynamic, free_base)
     if key not in _ARM_SPECS:
-        _ARM_SPECS[key] = arm_spec(bp, dynamic)
+        _ARM_SPECS[key] = arm_spec(bp, dynamic, free_base)
     return _ARM_SPECS[key]
 
 
@@ -118,20 +134,25 @@ class SceneModel:
     loop_sites: list[tuple[int, int]]
     hinge_qpos: list[dict[str, int]]  # per object: hinge name -> qpos address (= dof address)
     slide_qpos: list[list[tuple[int, str]]]  # per object: (qpos address, slide variable)
+    base_qpos: list[list[int]] = field(default_factory=list)  # per object: x, y, yaw; [] if fixed
     body_ids: list[dict[str, int]] = field(default_factory=list)
     site_ids: list[dict[str, int]] = field(default_factory=list)
     geom_ids: list[dict[str, int]] = field(default_factory=list)
     geometry_ids: tuple | None = None  # filled by set_geometry, shared by copies
 
 
-def compile_scene(bps: list[Blueprint], poses: np.ndarray, dynamic: bool) -> SceneModel:
-    spec = scene_spec(bps, poses, dynamic)
-    sm = _index(spec.compile(), bps, dynamic)
+def compile_scene(
+    bps: list[Blueprint], poses: np.ndarray, dynamic: bool, free_base: bool = False
+) -> SceneModel:
+    spec = scene_spec(bps, poses, dynamic, free_base)
+    sm = _index(spec.compile(), bps, dynamic, free_base)
     set_geometry(sm, bps, poses)  # the spec may be a cached one of other sizes
     return sm
 
 
-def _index(model: mujoco.MjModel, bps: list[Blueprint], dynamic: bool) -> SceneModel:
+def _index(
+    model: mujoco.MjModel, bps: list[Blueprint], dynamic: bool, free_base: bool
+) -> SceneModel:
     def sid(name):
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
 
@@ -141,7 +162,7 @@ def _index(model: mujoco.MjModel, bps: list[Blueprint], dynamic: bool) -> SceneM
             raise KeyError(name)
         return int(model.jnt_qposadr[j])
 
-    kp_sites, tips, loops, hinges, slides = [], [], [], [], []
+    kp_sites, tips, loops, hinges, slides, base = [], [], [], [], [], []
     bodies, sites, geoms = [], [], []
     for o, bp in enumerate(bps):
         p = f"o{o}/"
@@ -152,6 +173,7 @@ def _index(model: mujoco.MjModel, bps: list[Blueprint], dynamic: bool) -> SceneM
         slides.append(
             [(jqpos(f"{p}{b.name}_{b.slide}"), b.slide) for b in bp.bodies if b.slide and dynamic]
         )
+        base.append([jqpos(p + name) for name in BASE_JOINTS] if free_base else [])
         bodies.append(
             {
                 b.name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, p + b.name)
@@ -178,6 +200,7 @@ def _index(model: mujoco.MjModel, bps: list[Blueprint], dynamic: bool) -> SceneM
         loop_sites=loops,
         hinge_qpos=hinges,
         slide_qpos=slides,
+        base_qpos=base,
         body_ids=bodies,
         site_ids=sites,
         geom_ids=geoms,
@@ -247,8 +270,10 @@ class ScenePool:
         self._proto: dict[tuple, SceneModel] = {}
         self._max = max_topologies
 
-    def acquire(self, bps: list[Blueprint], poses: np.ndarray, dynamic: bool) -> SceneModel:
-        key = (tuple((bp.family, bp.substructure) for bp in bps), dynamic)
+    def acquire(
+        self, bps: list[Blueprint], poses: np.ndarray, dynamic: bool, free_base: bool = False
+    ) -> SceneModel:
+        key = (tuple((bp.family, bp.substructure) for bp in bps), dynamic, free_base)
         free = self._free.setdefault(key, [])
         if free:
             sm = free.pop()
@@ -259,7 +284,7 @@ class ScenePool:
             sm = dataclasses.replace(proto, model=model, data=mujoco.MjData(model))
             set_geometry(sm, bps, poses)
         else:
-            sm = compile_scene(bps, poses, dynamic)  # (writes the sizes the same way)
+            sm = compile_scene(bps, poses, dynamic, free_base)  # (writes sizes the same way)
             if len(self._proto) >= self._max:  # multi-arm topologies rarely repeat
                 old = next(iter(self._proto))
                 self._proto.pop(old)

@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+from arms.build import BASE_JOINTS
 from arms.episodes import Episode, Settings, Task, generate, parse_substructure, scene_names
 from arms.families import (
     LINK_TYPES,
@@ -94,6 +95,11 @@ def validate(cfg) -> None:
         raise UserError("chunk_size and batch must be at least 1")
     if float(cfg["min_joint_range"]) < 0 or float(cfg["max_ik_error"]) <= 0:
         raise UserError("min_joint_range must be >= 0 and max_ik_error > 0")
+    if not isinstance(cfg.get("free_base", False), bool):
+        raise UserError(f"free_base={cfg['free_base']}; use true or false")
+    amp, yaw = _base_motion(cfg)
+    if amp < 0 or yaw < 0:
+        raise UserError(f"base_motion amplitude={amp} yaw={yaw}: both must be >= 0")
     if ds["kinematics"] not in ("fixed", "dynamic"):
         raise UserError(f"dataset.kinematics='{ds['kinematics']}'; use fixed or dynamic")
     if int(ds["n_objects"]) < 1:
@@ -136,12 +142,21 @@ def check_output(path: Path, overwrite: bool) -> None:
         raise UserError(f"cannot write {path}: {err.strerror or err}") from None
 
 
+def _base_motion(cfg) -> tuple[float, float]:
+    """(amplitude, yaw) of a free base; files made before the option have neither key."""
+    bm = cfg.get("base_motion") or {}
+    return float(bm.get("amplitude", 0.3)), float(bm.get("yaw", 0.5))
+
+
 def settings(cfg) -> Settings:
     ds = cfg["dataset"]
     register_extra_families(cfg)
     dyn = ds["kinematics"] == "dynamic"
+    free = bool(cfg.get("free_base", False))
     nv, nz, ns = pad_sizes(list(ds["families"]), dyn)
+    nv += len(BASE_JOINTS) if free else 0
     NO = int(ds["n_objects"])
+    amp, yaw = _base_motion(cfg)
     return Settings(
         T=int(cfg["T"]),
         fps=float(cfg["fps"]),
@@ -152,6 +167,9 @@ def settings(cfg) -> Settings:
         min_joint_range=float(cfg["min_joint_range"]),
         max_ik_error=float(cfg["max_ik_error"]),
         permute=bool(cfg["permute"]),
+        free_base=free,
+        base_amplitude=amp,
+        base_yaw=yaw,
         pad_dofs=NO * nv,
         pad_free=nz,
         pad_sites=NO * ns,

@@ -15,7 +15,7 @@ import numpy as np
 
 from arms.build import SceneModel, ScenePool
 from arms.families import Blueprint, blueprint, draw_dimensions, get_family
-from arms.motion import motion, slide_schedule
+from arms.motion import base_path, motion, slide_schedule
 from arms.tracking import TrackingProblem, track
 
 PATH_BAND = (0.25, 0.85)  # end-effector radius, as a fraction of the arm's reach
@@ -45,6 +45,9 @@ class Settings:
     damping: float = 0.03  # lambda, as a fraction of the reach
     nullspace_gain: float = 0.2
     permute: bool = True
+    free_base: bool = False  # bases move in the plane along a path of their own
+    base_amplitude: float = 0.3  # free base: largest distance from its start, of the reach
+    base_yaw: float = 0.5  # free base: largest turn from its start yaw (rad)
     max_attempts: int = 30
     pad_dofs: int = 16  # per scene
     pad_free: int = 10  # per arm
@@ -121,7 +124,11 @@ class _Draw:
 
 
 def _placements(rng: np.random.Generator, reaches: list[float]) -> np.ndarray:
-    """Base poses [NO, 3] (x, y, yaw): one arm near the origin; several along a line, apart."""
+    """Base poses [NO, 3] (x, y, yaw): one arm near the origin; several along a line, apart.
+
+    Any number of arms: neighbours on the line sit reach + reach + GAP apart (the jitter across
+    the line only adds to it), so the discs of radius `reaches` about the bases never overlap.
+    """
     NO = len(reaches)
     yaw = rng.uniform(-np.pi, np.pi, size=NO)
     if NO == 1:
@@ -147,8 +154,10 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
         dm = draw_dimensions(fam, rng, st.length_min, st.length_max)
         dims.append(dm)
         bps.append(blueprint(fam, ee, dm))
-    poses = _placements(rng, [bp.reach for bp in bps])
-    sm = pool.acquire(bps, poses, st.dynamic)
+    # a free base carries its workspace up to base_amplitude * reach away: space arms for it
+    grow = 1.0 + st.base_amplitude if st.free_base else 1.0
+    poses = _placements(rng, [bp.reach * grow for bp in bps])
+    sm = pool.acquire(bps, poses, st.dynamic, st.free_base)
     m, d = sm.model, sm.data
     NO, NV, NZ = len(bps), st.pad_dofs, st.pad_free
     if m.nv > NV or m.nsite > st.pad_sites or max(len(bp.free_hinges) for bp in bps) > NZ:
@@ -195,8 +204,37 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
         targets[:, o], posture[:, o, :nz] = motion(
             rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz]
         )
+    if st.free_base:  # drawn last, so the arms, paths and postures are those of a fixed base
+        for o, bp in enumerate(bps):
+            _drive_base(rng, st, sm.base_qpos[o], poses[o], bp.reach, slides, targets[:, o])
     dr.bps, dr.poses, dr.scene, dr.S, dr.z0 = bps, poses, sm, S, z0
     dr.slides, dr.spine_slides, dr.targets, dr.posture = slides, spine_slides, targets, posture
+
+
+def _drive_base(
+    rng: np.random.Generator,
+    st: Settings,
+    qpos: list[int],
+    pose: np.ndarray,
+    reach: float,
+    slides: np.ndarray,
+    targets: np.ndarray,
+) -> None:
+    """Draw the path of a free base into `slides` [T, NV] and carry the tip path with it.
+
+    The base joints are prescribed like slide joints; the end-effector path `targets` [T, 2]
+    (drawn about the start pose) moves and turns with the base, in place.
+    """
+    off = base_path(rng, st.T, reach, st.base_amplitude, st.base_yaw)  # [T, 3] world frame
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    ax, ay, ayaw = qpos
+    slides[:, ax] = c * off[:, 0] + s * off[:, 1]  # the slides run along the base's own axes
+    slides[:, ay] = -s * off[:, 0] + c * off[:, 1]
+    slides[:, ayaw] = off[:, 2]
+    rel = targets - pose[:2]
+    cos_t, sin_t = np.cos(off[:, 2]), np.sin(off[:, 2])
+    targets[:, 0] = pose[0] + off[:, 0] + cos_t * rel[:, 0] - sin_t * rel[:, 1]
+    targets[:, 1] = pose[1] + off[:, 1] + sin_t * rel[:, 0] + cos_t * rel[:, 1]
 
 
 def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episode | None:

@@ -1,4 +1,5 @@
-"""Smooth random signals of an episode: end-effector path, posture references, link slides.
+"""Smooth random signals of an episode: end-effector path, posture references, link slides
+and the path of a free base.
 
 Frequencies are in cycles per episode, so the shape of the motion does not depend on T.
 """
@@ -80,3 +81,17 @@ def slide_schedule(
     s = _phase(T)
     ds = c * np.sin(2 * np.pi * f * s[:, None] + phi + 2 * np.pi * order[None, :] / n)
     return ds - ds.mean(axis=1, keepdims=True)  # remove the rounding residue of the sum
+
+
+def base_path(
+    rng: np.random.Generator, T: int, reach: float, amplitude: float, yaw: float
+) -> np.ndarray:
+    """Offsets [T, 3] (dx, dy, dyaw) of a free base from its start pose, zero at frame 0.
+
+    Two slow sines per coordinate (0.3-1.0 cycles), scaled so that the base moves at most
+    `amplitude` * reach away from its start and turns at most `yaw` rad.
+    """
+    w = _waves(rng, T, (0.5, 1.0), (0.3, 1.0), n=2, count=3)
+    xy = w[:, :2] * (amplitude * reach / max(float(np.hypot(*w[:, :2].T).max()), 1e-12))
+    turn = w[:, 2] * (yaw / max(float(np.abs(w[:, 2]).max()), 1e-12))
+    return np.column_stack([xy, turn])

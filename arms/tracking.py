@@ -22,8 +22,9 @@ from arms.build import SceneModel
 class TrackingProblem:
     """Padded inputs of a batch: B scenes, NO arms each, NV dofs, NZ free hinges per arm.
 
-    S: [B, NO, NZ, NV] hinge value per free variable; z0: [B, NO, NZ]; slides: [T, B, NV] slide
-    joint values (0 at hinges); targets: [T, B, NO, 2]; posture: [T, B, NO, NZ];
+    S: [B, NO, NZ, NV] hinge value per free variable; z0: [B, NO, NZ]; slides: [T, B, NV]
+    prescribed joint values (link slides and free-base joints; 0 at the tracked hinges);
+    targets: [T, B, NO, 2]; posture: [T, B, NO, NZ];
     damping: [B, NO] (lambda squared).
     """
 

@@ -1,4 +1,5 @@
-# The dataset generator: python -m arms dataset=<fixed|dynamic|multi_fixed|multi_dynamic> ...
+# The dataset generator: python -m arms dataset=<fixed|dynamic|multi_fixed|multi_dynamic|
+#   multi3_fixed|multi4_fixed|scaling> ...
 # Every key below is a command-line override (e.g. episodes_per_structure=5 T=100 seed=3).
 defaults:
   - dataset: fixed
@@ -17,7 +18,8 @@ chunk_size: 250             # episodes per task of a worker (and per resumable p
 batch: 100                  # episodes tracked in lockstep; results depend on neither
 progress: true
 
-episodes_per_structure: 125 # episodes per family (structure)
+# episodes per family (structure); a dataset config may set its own default, e.g. 25
+episodes_per_structure: ${oc.select:dataset.episodes_per_structure,125}
 T: 200                      # frames per episode
 fps: 50                     # frame rate (Hz)
 link_length:                # spine link lengths (m), uniform
@@ -27,6 +29,10 @@ min_joint_range: 0.3        # rad; every hinge moves at least this much in an ep
 max_ik_error: 0.02          # largest tip tracking error, as a fraction of the arm's reach
 slide_amplitude: [0.13, 0.18]  # dynamic: link length change, fraction of the longest link
 permute: true               # shuffle the keypoint order of each episode
+free_base: false            # bases move in the plane (slides x, y and a yaw hinge) on a path
+base_motion:                # free_base: how far the base moves from its start, at most
+  amplitude: 0.3            # fraction of the arm's reach
+  yaw: 0.5                  # rad
 
 hydra:
   run:

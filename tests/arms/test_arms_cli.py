@@ -56,6 +56,8 @@ BAD = [
     (["out=/proc/arms_test/x.h5"], "cannot write"),
     (["shard=5/2"], "shard"),
     (["no_such_key=1"], "no_such_key"),
+    (["free_base=maybe"], "free_base"),
+    (["base_motion.amplitude=-1"], "base_motion"),
 ]
 
 
