@@ -18,6 +18,25 @@ seed: 0
 threads: 1
 # continue from <run dir>/checkpoints/last.ckpt (same command line, same run dir)
 resume: false
+# evaluate a trained checkpoint instead of training: the test part of data= is scored with its
+# weights (e.g. under corrupt.noise=0.02, or data.file=scaling.h5 data.split=all)
+checkpoint: null
+
+# data options (structure_learning/corruption.py). `corrupt` changes the keypoints of the listed
+# parts once, at load time; `augment` draws fresh noise and missing keypoints for every training
+# batch of the models that read raw keypoints (relational)
+corrupt:
+  noise: 0.0        # Gaussian sigma as a fraction of the episode's mean link length
+  missing: 0.0      # probability that a keypoint is missing (NaN) in a frame
+  drop_frames: 0.0  # probability that a whole frame is missing
+  n_frames: null    # resample every episode of the file to this many frames (T)
+  similarity: false # random rotation, scale (0.5x..2x) and translation of each scene
+  parts: [test]     # which of train, val, test
+  seed: 0           # the same corruption for every training seed
+augment:
+  noise: 0.0        # per episode, sigma uniform in [0, noise] x mean link length
+  missing: 0.0      # per episode, missing rate uniform in [0, missing]
+  similarity: false
 
 # per-keypoint input signals (structure_learning.features.FeatureConfig)
 features:

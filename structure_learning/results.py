@@ -14,6 +14,8 @@ from omegaconf import DictConfig, OmegaConf
 
 #: top-level config keys that do not change what a run computes (or only its seed)
 CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume")
+INACTIVE_UNLESS_SET = ("corrupt", "augment")
+DATA_OPTION_KEYS = ("noise", "missing", "drop_frames", "n_frames", "similarity")
 
 
 def config_id(cfg: DictConfig) -> str:
@@ -27,6 +29,10 @@ def config_id(cfg: DictConfig) -> str:
     d = OmegaConf.to_container(c, resolve=True)
     for key in CONFIG_ID_EXCLUDE:
         d.pop(key, None)
+    for key in INACTIVE_UNLESS_SET:  # runs from before these options keep their id
+        if not any((d.get(key) or {}).get(k) for k in DATA_OPTION_KEYS):
+            d.pop(key, None)
+    d.pop("checkpoint", None)  # an evaluated checkpoint's seed is in its path
     text = json.dumps(d, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 

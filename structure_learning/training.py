@@ -21,10 +21,11 @@ from hydra.utils import instantiate, to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
 from structure_learning import metrics as M
+from structure_learning.corruption import corrupt_episodes, corruption
 from structure_learning.data import DataError, ObjectDataModule, PairDataModule
-from structure_learning.data.episodes import pair_counts
+from structure_learning.data.episodes import ALL, pair_counts
 from structure_learning.models import MODEL_LEVEL, MODELS, model_config
-from structure_learning.module import StructureModule
+from structure_learning.module import StructureModule, net_state_dict
 from structure_learning.results import config_id, versions, write_metrics, write_predictions
 
 log = logging.getLogger(__name__)
@@ -70,7 +71,16 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
         num_workers=int(cfg.loader.num_workers),
         pin_memory=bool(cfg.loader.pin_memory),
         seed=int(cfg.seed),
+        corrupt=_container(cfg.get("corrupt")),
+        augment=_container(cfg.get("augment")),
     )
+    augmenting = any((cfg.get("augment") or {}).get(k) for k in ("noise", "missing", "similarity"))
+    if augmenting and "keypoints" not in MODELS[name][0].inputs:
+        raise DataError(
+            f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "
+            f"such as relational; model {name} reads features: corrupt the training part once "
+            f"instead (corrupt.parts=[train,val,test])"
+        )
     if MODEL_LEVEL[name] == "pair":
         return PairDataModule(
             **kwargs,
@@ -78,6 +88,10 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
             group_by_episode=bool(cfg.model.get("group_by_episode", False)),
         )
     return ObjectDataModule(**kwargs)
+
+
+def _container(node) -> dict | None:
+    return OmegaConf.to_container(node, resolve=True) if node is not None else None
 
 
 def model_kwargs(cfg: DictConfig, k_max: int) -> dict:
@@ -155,6 +169,10 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     )
     callbacks = _instantiate_all(cfg.get("callbacks"))
     loggers = _instantiate_all(cfg.get("logger"))
+    if cfg.get("checkpoint"):
+        return _evaluate_checkpoint(cfg, dm, module, start)
+    if dm.split == ALL:
+        raise DataError(f"split '{ALL}' has no training part; it is for checkpoint=<file> runs")
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
 
     ckpt_path = None
@@ -199,6 +217,62 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     return metrics, objects
 
 
+def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: float):
+    """`checkpoint=<file>`: no training; the test part scored with the checkpoint's weights
+    (model and feature settings must match the command line's)."""
+    path = Path(to_absolute_path(str(cfg.checkpoint)))
+    if not path.is_file():
+        raise DataError(f"checkpoint {path} does not exist")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        info = ckpt["structure_learning"]
+    except Exception as err:  # noqa: BLE001 -- any unreadable file is the same user error
+        raise DataError(f"checkpoint {path} is not a training checkpoint ({err})") from None
+    mine = module.hparams
+    for key, theirs, ours in [
+        ("model", info["model"], mine.model),
+        ("model.net", info["model_kwargs"], dict(mine.model_kwargs)),
+    ]:
+        if key == "model.net":  # k_max follows the data; the rest must agree
+            theirs = {k: v for k, v in theirs.items() if k != "k_max"}
+            ours = {k: v for k, v in ours.items() if k != "k_max"}
+        if theirs != ours:
+            raise DataError(f"checkpoint {path} has {key}={theirs}, the command line {ours}")
+    if info["level"] == "pair" and info.get("features") != dict(mine.features):
+        raise DataError(f"checkpoint {path} was trained with other features: {info['features']}")
+    k_ckpt = info["model_kwargs"].get("k_max")
+    if k_ckpt is not None and int(k_ckpt) < dm.k_max:
+        raise DataError(
+            f"checkpoint {path} ({info['model']}) takes at most {k_ckpt} keypoints; the data "
+            f"have up to {dm.k_max}"
+        )
+    if k_ckpt is not None:
+        module = StructureModule(**{**dict(mine), "model_kwargs": info["model_kwargs"]})
+    module.net.load_state_dict(net_state_dict(ckpt))
+    trainer: L.Trainer = instantiate(
+        cfg.trainer, callbacks=[], logger=False, enable_checkpointing=False
+    )
+    trainer.test(module, datamodule=dm, verbose=False)
+    test_eps = dm.parts["test"]
+    n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)
+    probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
+    training = {
+        "history": list(ckpt.get("history", [])),
+        "best_val_f1": None,
+        "evaluated_checkpoint": str(path),
+        "epochs": 0,
+    }
+    metrics = evaluate_and_write(
+        cfg, dm.path, dm.split, dm.episodes, dm.parts, probs, training, start
+    )
+    return metrics, {"cfg": cfg, "datamodule": dm, "module": module, "probs": probs}
+
+
+def _n_objects(object_id: np.ndarray, n_keypoints: np.ndarray) -> np.ndarray:
+    """Distinct objects among each episode's valid keypoints: object_id [N, K] -> [N]."""
+    return np.array([len(set(o[:n].tolist())) for o, n in zip(object_id, n_keypoints)])
+
+
 def evaluate_and_write(
     cfg: DictConfig,
     path: Path,
@@ -232,6 +306,7 @@ def evaluate_and_write(
         "seed": int(cfg.seed),
         "config_id": config_id(cfg),
         "trainer": _trainer_choice(cfg),
+        "corrupt": corruption(_container(cfg.get("corrupt"))).describe(),
         "test": {
             k: test[k]
             for k in ("precision", "recall", "f1", "ap", "inter_structure_fp_rate", "n_pairs")
@@ -242,6 +317,11 @@ def evaluate_and_write(
         ),
         "per_substructure_f1": M.per_family_f1(
             probs, adjacency, n_kp, arrays["substructure"][test_eps], threshold
+        ),
+        # keyed by the count as text (JSON keys): F1 against the size of the scene
+        "per_n_keypoints_f1": M.per_family_f1(probs, adjacency, n_kp, n_kp.astype(str), threshold),
+        "per_n_objects_f1": M.per_family_f1(
+            probs, adjacency, n_kp, _n_objects(object_id, n_kp).astype(str), threshold
         ),
         "miss_rate_by_length": M.miss_rate_by_length(
             probs, arrays["links"][test_eps], mean_len, int(cfg.get("miss_rate_bins", 5)), threshold
@@ -301,12 +381,22 @@ def fit_physics(cfg: DictConfig) -> tuple[dict, dict]:
     split = str(cfg.data.split)
     episodes = load_episodes(path)
     parts = split_indices(episodes, split)
+    try:
+        spec = corruption(_container(cfg.get("corrupt")))
+    except ValueError as err:
+        raise DataError(str(err)) from None
+    episodes = corrupt_episodes(episodes, parts, spec)
     out_dir = Path(cfg.paths.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     arrays = episodes.arrays
     fit_on = np.concatenate([parts["train"], parts["val"]])
     cv_threshold = cfg.model.get("cv_threshold", "fit")
+    if cv_threshold == "fit" and len(fit_on) == 0:
+        raise DataError(
+            f"split '{split}' has no training part to fit the cv threshold on; give "
+            f"model.cv_threshold=<value> (the cv_threshold of a run's metrics.json)"
+        )
     if cv_threshold == "fit":
         cv_threshold = rigidity.fit_threshold(
             {k: arrays[k][fit_on] for k in ("keypoints", "adjacency", "n_keypoints")}

@@ -13,7 +13,15 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from arms.schema import SPLIT_PARTS, Episodes
+from structure_learning.corruption import (
+    augment_batch,
+    corrupt_episodes,
+    corruption,
+    episode_link_scale,
+)
+from structure_learning.corruption import augment as augment_spec
 from structure_learning.data.episodes import (
+    DataError,
     EpisodeTensors,
     episode_tensors,
     load_episodes,
@@ -72,15 +80,25 @@ class ObjectBatches(Dataset):
     xy, jerk [B, K, T, 2]; psd [B, K, F, 2]; mask bool [B, K]; adjacency float [B, K, K];
     episode int64 [B]; keypoints [B, K, T_raw, 2], raw positions (NaN in padding)."""
 
-    def __init__(self, tensors: EpisodeTensors, episodes: np.ndarray):
+    def __init__(self, tensors: EpisodeTensors, episodes: np.ndarray, augment=None, scale=None):
         self.t = tensors
         self.episodes = torch.as_tensor(episodes, dtype=torch.int64)
+        # fresh noise / missing keypoints per batch (training part only), from one generator
+        self.augment = augment if augment is not None and augment.active else None
+        self.scale = scale  # [N] mean link length of every episode of the file
+        self.generator = None
+        if self.augment is not None:
+            self.generator = torch.Generator().manual_seed(int(self.augment.seed))
 
     def __len__(self) -> int:
         return len(self.episodes)
 
     def __getitem__(self, idx: list[int]) -> dict[str, torch.Tensor]:
         ep = self.episodes[torch.as_tensor(idx)]
+        keypoints = self.t.keypoints[ep]
+        if self.augment is not None:
+            mask = self.t.valid[ep]
+            keypoints = augment_batch(keypoints, mask, self.scale[ep], self.augment, self.generator)
         return {
             "xy": self.t.xy[ep],
             "jerk": self.t.jerk[ep],
@@ -88,7 +106,7 @@ class ObjectBatches(Dataset):
             "mask": self.t.valid[ep],
             "adjacency": self.t.adjacency[ep].float(),
             "episode": ep,
-            "keypoints": self.t.keypoints[ep],
+            "keypoints": keypoints,
         }
 
 
@@ -107,6 +125,8 @@ class EpisodeDataModule(L.LightningDataModule):
         num_workers: int = 0,
         pin_memory: bool = False,
         seed: int = 0,
+        corrupt: dict | None = None,
+        augment: dict | None = None,
     ):
         super().__init__()
         self.path = Path(path)
@@ -117,6 +137,11 @@ class EpisodeDataModule(L.LightningDataModule):
         self.num_workers = num_workers
         self.pin_memory = pin_memory
         self.seed = seed
+        try:
+            self.corrupt = corruption(corrupt)
+            self.augment = augment_spec(augment, seed=seed) if augment else augment_spec()
+        except ValueError as err:
+            raise DataError(str(err)) from None
         self.episodes: Episodes | None = None
         self.tensors: EpisodeTensors | None = None
         self.parts: dict[str, np.ndarray] = {}
@@ -127,6 +152,9 @@ class EpisodeDataModule(L.LightningDataModule):
             return
         self.episodes = load_episodes(self.path)
         self.parts = split_indices(self.episodes, self.split)
+        if self.corrupt.active:
+            self.episodes = corrupt_episodes(self.episodes, self.parts, self.corrupt)
+            log.info("corrupted the keypoints: %s", self.corrupt.describe())
         self.tensors = episode_tensors(self.episodes, self.features, self.path)
         self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
         counts = self.pair_counts
@@ -197,6 +225,15 @@ class PairDataModule(EpisodeDataModule):
         self.group_by_episode = group_by_episode
         self.triples: dict[str, torch.Tensor] = {}
 
+    def setup(self, stage: str | None = None) -> None:
+        if self.augment.active:
+            raise DataError(
+                "augment (fresh noise per training batch) needs a model that reads raw "
+                "keypoints, such as relational; for pair-level models corrupt the training "
+                "part once instead: corrupt.parts=[train,val,test]"
+            )
+        super().setup(stage)
+
     def _dataset(self, part: str) -> Dataset:
         self.triples[part] = pair_triples(self.tensors.n_keypoints, self.parts[part])
         return PairBatches(self.tensors, self.triples[part], self.context)
@@ -211,4 +248,10 @@ class ObjectDataModule(EpisodeDataModule):
     level = "object"
 
     def _dataset(self, part: str) -> Dataset:
-        return ObjectBatches(self.tensors, self.parts[part])
+        if part != "train" or not self.augment.active:
+            return ObjectBatches(self.tensors, self.parts[part])
+        arrays = self.episodes.arrays
+        scale = episode_link_scale(arrays["keypoints"], arrays["links"])
+        return ObjectBatches(
+            self.tensors, self.parts[part], self.augment, torch.as_tensor(scale).float()
+        )

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from arms.schema import SPLIT_PARTS, Episodes, SchemaError, read_episodes
+from structure_learning.corruption import fill_missing
 from structure_learning.features import cached_episode_features, feature_config
 
 #: the command that makes each dataset file, for the missing-file message
@@ -61,11 +62,16 @@ class EpisodeTensors:
 def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTensors:
     """Features of every episode (computed once, cached by content and config) as tensors."""
     n_kp = np.asarray(episodes["n_keypoints"], dtype=np.int64)
+    raw = episodes["keypoints"]
+    k = raw.shape[2]
+    inside = (np.arange(k)[None, :] < n_kp[:, None])[:, None, :, None]  # valid keypoints
     try:
-        feats = cached_episode_features(episodes["keypoints"], n_kp, feature_config(features), path)
+        # missing positions (NaN inside the valid keypoints) stay NaN in `keypoints`; the
+        # features are computed from a copy with the gaps interpolated in time
+        filled = fill_missing(raw, n_kp) if np.isnan(np.where(inside, raw, 0)).any() else raw
+        feats = cached_episode_features(filled, n_kp, feature_config(features), path)
     except ValueError as err:
         raise DataError(str(err)) from None
-    k = episodes["keypoints"].shape[2]
     return EpisodeTensors(
         xy=torch.from_numpy(feats["xy"]),
         jerk=torch.from_numpy(feats["jerk"]),
@@ -74,7 +80,7 @@ def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTens
         adjacency=torch.from_numpy(np.asarray(episodes["adjacency"], dtype=np.uint8)),
         n_keypoints=torch.from_numpy(n_kp),
         keypoints=torch.from_numpy(
-            np.ascontiguousarray(np.asarray(episodes["keypoints"], dtype=np.float32).swapaxes(1, 2))
+            np.ascontiguousarray(np.asarray(raw, dtype=np.float32).swapaxes(1, 2))
         ),
     )
 
@@ -85,8 +91,16 @@ def pair_counts(n_keypoints, parts: dict[str, np.ndarray]) -> dict[str, int]:
     return {p: int((n[idx] * (n[idx] - 1) // 2).sum()) for p, idx in parts.items()}
 
 
+#: the pseudo-split that tests on every episode of a file (to evaluate a trained checkpoint)
+ALL = "all"
+
+
 def split_indices(episodes: Episodes, split: str) -> dict[str, np.ndarray]:
-    """Episode indices of train, val and test of `split`; one-line DataError if unusable."""
+    """Episode indices of train, val and test of `split`; one-line DataError if unusable.
+    Split `all`: every episode in test, train and val empty."""
+    if split == ALL:
+        empty = np.zeros(0, dtype=np.int64)
+        return {"train": empty, "val": empty, "test": np.arange(len(episodes), dtype=np.int64)}
     try:
         parts = {
             part: np.asarray(episodes.split(split, part), dtype=np.int64) for part in SPLIT_PARTS

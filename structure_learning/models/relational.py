@@ -20,6 +20,9 @@ import torch
 from torch import nn
 
 EPS = 1e-6
+DISTANCE_SCALES = ("local", "scene")
+AGGREGATIONS = ("gated", "mean")
+SUM_SCALE = 4.0  # gated sums are divided by this: about the number of partners a keypoint has
 FEATURE_SCALE = 4.0  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
 
 
@@ -29,13 +32,35 @@ class RelationalConfig:
     message_layers: int = 3  # rounds of edge -> node -> edge message passing
     spectral_bands: int = 8  # bands the spectrum of d_ij(t) is pooled into
     dropout: float = 0.0
+    # The defaults of the two fields below are those of the first version, so checkpoints
+    # saved before the fields existed load unchanged; conf/model/relational.yaml sets the
+    # current choices. The unit of the mean-distance feature: "local", the scene's mean
+    # nearest-neighbour distance (about one link, whatever the number of links or arms), or
+    # "scene", the RMS radius of the scene (shrinks as arms get longer).
+    distance_scale: str = "scene"
+    # how a node gathers its edges and an edge its triangles: "gated" (a learned gate per edge,
+    # summed: independent of the number of keypoints) or "mean"
+    aggregation: str = "mean"
+
+    def __post_init__(self) -> None:
+        if self.aggregation not in AGGREGATIONS:
+            raise ValueError(
+                f"aggregation must be one of {', '.join(AGGREGATIONS)}, not {self.aggregation!r}"
+            )
+        if self.distance_scale not in DISTANCE_SCALES:
+            raise ValueError(
+                f"distance_scale must be one of {', '.join(DISTANCE_SCALES)}, "
+                f"not {self.distance_scale!r}"
+            )
 
 
 def _masked_mean(x: torch.Tensor, w: torch.Tensor, dim: int = -1) -> torch.Tensor:
     return (x * w).sum(dim) / w.sum(dim).clamp(min=1.0)
 
 
-def pair_evidence(keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8) -> torch.Tensor:
+def pair_evidence(
+    keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8, distance_scale: str = "local"
+) -> torch.Tensor:
     """Invariant features of every keypoint pair.
 
     keypoints: [B, K, T, 2], NaN where a keypoint is missing in a frame (any units)
@@ -63,6 +88,15 @@ def pair_evidence(keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8) -
     d_max = torch.where(pw > 0, d, torch.full_like(d, -big)).amax(-1)
     d_min = torch.where(pw > 0, d, torch.full_like(d, big)).amin(-1)
     spread = ((d_max - d_min) / mean_d.clamp(min=EPS)).clamp(min=0.0)
+    if distance_scale == "local":  # mean distance in units of the mean nearest-neighbour one
+        k_eye = torch.eye(k, dtype=torch.bool, device=d.device)
+        valid = mask[:, :, None] & mask[:, None, :] & ~k_eye
+        nearest = torch.where(valid, mean_d, torch.full_like(mean_d, big)).amin(-1)  # [B, K]
+        has = valid.any(-1)
+        typical = _masked_mean(torch.where(has, nearest, torch.zeros_like(nearest)), has.double())
+        unit_d = mean_d / typical.clamp(min=EPS)[:, None, None]
+    else:
+        unit_d = mean_d
     log_d = d.clamp(min=EPS).log()
     log_mean = _masked_mean(log_d, pw)
     log_std = _masked_mean((log_d - log_mean[..., None]) ** 2, pw).sqrt()
@@ -88,7 +122,7 @@ def pair_evidence(keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8) -
     )
     stats = torch.stack(
         [
-            mean_d.clamp(min=EPS).log(),
+            unit_d.clamp(min=EPS).log(),
             (std_d / mean_d.clamp(min=EPS) + 1e-5).log(),
             (spread + 1e-5).log(),
             (log_std + 1e-5).log(),
@@ -109,10 +143,18 @@ def _mlp(inp: int, hidden: int, out: int, dropout: float) -> nn.Sequential:
 
 
 class MessageLayer(nn.Module):
-    """Edge -> node (masked mean and max) -> edge, symmetric in the edge's two ends."""
+    """Edge -> node (gated sum or mean, and max) -> edge, symmetric in the edge's two ends.
 
-    def __init__(self, hidden: int, dropout: float):
+    `gated` sums the edges of a node weighted by a learned gate in [0, 1] per edge, so a node
+    counts its rigid or near partners whatever the number of keypoints in the scene (a mean
+    would dilute them as K grows); `mean` is the masked mean."""
+
+    def __init__(self, hidden: int, dropout: float, aggregation: str = "gated"):
         super().__init__()
+        self.aggregation = aggregation
+        if aggregation == "gated":
+            self.select = nn.Linear(hidden, 1)
+            self.value = nn.Linear(hidden, hidden)
         self.node = _mlp(2 * hidden, hidden, hidden, dropout)
         self.edge = _mlp(3 * hidden, hidden, hidden, dropout)
         self.norm = nn.LayerNorm(hidden)
@@ -120,7 +162,11 @@ class MessageLayer(nn.Module):
     def forward(self, e: torch.Tensor, pair_mask: torch.Tensor) -> torch.Tensor:
         # e: [B, K, K, H]; pair_mask: [B, K, K] (valid i != j)
         m = pair_mask[..., None].float()
-        mean = (e * m).sum(2) / m.sum(2).clamp(min=1.0)
+        if self.aggregation == "gated":
+            gate = torch.sigmoid(self.select(e)) * m
+            mean = (gate * self.value(e)).sum(2) / SUM_SCALE
+        else:
+            mean = (e * m).sum(2) / m.sum(2).clamp(min=1.0)
         low = torch.finfo(e.dtype).min
         top = torch.where(m > 0, e, torch.full_like(e, low)).amax(2)
         top = torch.where(m.sum(2) > 0, top, torch.zeros_like(top))
@@ -138,8 +184,11 @@ class TriangleLayer(nn.Module):
     are both tied to a keypoint lying between them is rarely a link itself.
     """
 
-    def __init__(self, hidden: int, dropout: float):
+    def __init__(self, hidden: int, dropout: float, aggregation: str = "gated"):
         super().__init__()
+        self.aggregation = aggregation
+        if aggregation == "gated":
+            self.select = nn.Linear(hidden, 1)
         self.proj = nn.Linear(hidden, hidden)
         self.gate = nn.Linear(1, hidden)
         self.edge = _mlp(2 * hidden, hidden, hidden, dropout)
@@ -151,7 +200,12 @@ class TriangleLayer(nn.Module):
         a = self.proj(e) * m[..., None]  # [B, K, K, H]
         w = m[:, :, None, :] * m.transpose(1, 2)[:, None, :, :]  # [B, i, j, k]: ik and kj valid
         g = torch.sigmoid(self.gate(excess[..., None])) * w[..., None]  # [B, i, j, k, H]
-        t = torch.einsum("bikh,bjkh,bijkh->bijh", a, a, g) / w.sum(-1).clamp(min=1.0)[..., None]
+        if self.aggregation == "gated":  # a sum over the third keypoints each edge selects
+            a = a * torch.sigmoid(self.select(e))
+            t = torch.einsum("bikh,bjkh,bijkh->bijh", a, a, g) / SUM_SCALE
+        else:
+            t = torch.einsum("bikh,bjkh,bijkh->bijh", a, a, g)
+            t = t / w.sum(-1).clamp(min=1.0)[..., None]
         return self.norm(e + self.edge(torch.cat([e, t], -1)))
 
 
@@ -178,10 +232,12 @@ class Relational(nn.Module):
         h = config.hidden
         self.embed = _mlp(8 + config.spectral_bands, h, h, config.dropout)
         self.layers = nn.ModuleList(
-            MessageLayer(h, config.dropout) for _ in range(config.message_layers)
+            MessageLayer(h, config.dropout, config.aggregation)
+            for _ in range(config.message_layers)
         )
         self.triangles = nn.ModuleList(
-            TriangleLayer(h, config.dropout) for _ in range(config.message_layers)
+            TriangleLayer(h, config.dropout, config.aggregation)
+            for _ in range(config.message_layers)
         )
         self.out = nn.Linear(h, 1)
 
@@ -190,7 +246,9 @@ class Relational(nn.Module):
         k = keypoints.shape[1]
         eye = torch.eye(k, dtype=torch.bool, device=mask.device)
         pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
-        evidence = pair_evidence(keypoints, mask, self.config.spectral_bands)
+        evidence = pair_evidence(
+            keypoints, mask, self.config.spectral_bands, self.config.distance_scale
+        )
         e = self.embed(evidence / FEATURE_SCALE)
         excess = triangle_excess(keypoints, mask)
         for layer, triangle in zip(self.layers, self.triangles):

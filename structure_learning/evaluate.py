@@ -1,0 +1,260 @@
+"""Score finished training runs under new conditions: noisy keypoints, or other dataset files.
+
+    python -m structure_learning.evaluate noise RUN_DIR... --sigmas 0 0.005 0.01 0.02 0.05
+    python -m structure_learning.evaluate size RUN_DIR... --data data/scaling.h5 data/multi3_fixed.h5
+
+Each RUN_DIR is a run of `train.py` (its config.yaml, metrics.json and, for trained models,
+checkpoints/best.ckpt). Every (run, setting) is one `train.py checkpoint=<best.ckpt>` evaluation,
+written as a run directory of its own under --out (skipped when its metrics.json exists, so an
+interrupted evaluation loses no finished work). `noise` corrupts the test part with Gaussian
+noise of sigma = a fraction of the mean link length (`corrupt.noise`; the physics baselines keep
+the cv threshold they fitted on clean data); `size` scores every episode of other files
+(`data.split=all`), e.g. longer arms and scenes with more arms. The summary (mean and sample std
+of F1 over the seeds of each source cell) goes to --out as evaluate.json, evaluate.md and a
+figure: F1 against sigma, or F1 against the number of keypoints K.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from structure_learning.data import DataError
+from structure_learning.report_runs import RunError, Stat, load_run
+
+PHYSICS = ("rigidity", "rigidity_tree")
+
+
+class EvaluateError(ValueError):
+    """A run directory or option that cannot be evaluated; the message is one line."""
+
+
+def _source(run_dir: Path) -> tuple[dict, object]:
+    """(metrics, config) of a finished run."""
+    if not (run_dir / "config.yaml").is_file():
+        raise EvaluateError(f"{run_dir} has no config.yaml: it is not a train.py run directory")
+    try:
+        metrics = load_run(run_dir / "metrics.json").metrics
+    except RunError as err:
+        raise EvaluateError(str(err)) from None
+    if metrics.get("evaluated_checkpoint") or metrics.get("corrupt", "none") != "none":
+        raise EvaluateError(f"{run_dir} is itself an evaluation, not a training run")
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    OmegaConf.set_struct(cfg, False)
+    return metrics, cfg
+
+
+def _setting_cfg(cfg, metrics: dict, run_dir: Path, out_dir: Path, kind: str, value):
+    cfg = cfg.copy()
+    OmegaConf.set_struct(cfg, False)
+    cfg.paths.output_dir = str(out_dir)
+    cfg.trainer.default_root_dir = str(out_dir)
+    cfg.trainer_profile = str(metrics.get("trainer", "default"))
+    cfg.resume = False
+    cfg.corrupt = {"parts": ["test"], "seed": 0}
+    if str(cfg.model.name) in PHYSICS:
+        cfg.model.cv_threshold = float(metrics["cv_threshold"])  # fitted on the clean data
+        cfg.checkpoint = None
+    else:
+        best = run_dir / "checkpoints" / "best.ckpt"
+        if not best.is_file():
+            raise EvaluateError(f"{run_dir} has no checkpoints/best.ckpt")
+        cfg.checkpoint = str(best.resolve())
+    if kind == "noise":
+        cfg.corrupt.noise = float(value)
+    else:
+        path = Path(value).resolve()
+        if not path.is_file():
+            raise EvaluateError(f"dataset file {value} does not exist")
+        cfg.paths.data_dir = str(path.parent)
+        cfg.data.file = path.name
+        cfg.data.name = path.stem
+        cfg.data.split = "all"
+    return cfg
+
+
+def _setting_name(kind: str, value) -> str:
+    return f"noise={float(value):g}" if kind == "noise" else f"data={Path(value).stem}"
+
+
+def evaluate_runs(
+    run_dirs: Sequence[str | Path], kind: str, values: Sequence, out: str | Path, log=print
+) -> dict:
+    """Evaluate every run in every setting; returns the summary written to `out`."""
+    from structure_learning.training import train
+
+    out = Path(out)
+    sources = []
+    for d in run_dirs:
+        d = Path(d)
+        metrics, cfg = _source(d)
+        sources.append((d, metrics, cfg))
+    if not sources:
+        raise EvaluateError("no run directories given")
+    results = []
+    for d, metrics, cfg in sources:
+        for value in values:
+            name = _setting_name(kind, value)
+            target = out / d.name / name
+            done = target / "metrics.json"
+            if done.is_file():
+                result = json.loads(done.read_text())
+                log(f"{d.name} {name}: done before (f1 {result['test']['f1']:.4f})")
+            else:
+                try:
+                    result, _ = train(_setting_cfg(cfg, metrics, d, target, kind, value))
+                except DataError as err:
+                    raise EvaluateError(f"{d.name} {name}: {err}") from None
+                log(f"{d.name} {name}: f1 {result['test']['f1']:.4f}")
+            results.append((metrics, name, result))
+    summary = summarise(results, kind, [_setting_name(kind, v) for v in values])
+    summary["command"] = "python -m structure_learning.evaluate " + " ".join(sys.argv[1:])
+    write_summary(summary, out)
+    return summary
+
+
+def _row_key(metrics: dict) -> tuple[str, str, str, str]:
+    return (metrics["model"], metrics["data"], metrics["kinematics"], metrics["config_id"])
+
+
+def summarise(results: list[tuple[dict, str, dict]], kind: str, settings: list[str]) -> dict:
+    """Rows: source cells (model, data, kinematics, config_id); per setting mean/std of F1."""
+    rows: dict[tuple, dict] = {}
+    for source, name, result in results:
+        row = rows.setdefault(
+            _row_key(source),
+            {"model": source["model"], "data": source["data"], "kinematics": source["kinematics"],
+             "config_id": source["config_id"], "seeds": set(), "f1": {}, "by_k": {}},
+        )  # fmt: skip
+        row["seeds"].add(int(source["seed"]))
+        row["f1"].setdefault(name, []).append(result["test"]["f1"])
+        for k, f1 in (result.get("per_n_keypoints_f1") or {}).items():
+            row["by_k"].setdefault(int(k), []).append(f1)
+    out_rows = []
+    for row in rows.values():
+        out_rows.append(
+            {
+                **{k: row[k] for k in ("model", "data", "kinematics", "config_id")},
+                "seeds": sorted(row["seeds"]),
+                "f1": {s: Stat.of(row["f1"].get(s, [])).to_json() for s in settings},
+                "f1_by_n_keypoints": {
+                    str(k): Stat.of(v).to_json() for k, v in sorted(row["by_k"].items())
+                },
+            }
+        )
+    return {
+        "generated": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "kind": kind,
+        "settings": settings,
+        "aggregation": "mean and sample standard deviation (ddof=1) of test F1 over seeds",
+        "rows": out_rows,
+    }
+
+
+def _pct(stat: dict) -> str:
+    if stat["mean"] is None:
+        return "–"
+    text = f"{100 * stat['mean']:.2f}"
+    return text + (f" ± {100 * stat['std']:.2f}" if stat["std"] is not None else "")
+
+
+def _label(row: dict) -> str:
+    return f"{row['model']} ({row['data']}, {row['kinematics']}, {row['config_id'][:6]})"
+
+
+def write_summary(summary: dict, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    settings = summary["settings"]
+    what = "noise sigma (fraction of the mean link length)" if summary["kind"] == "noise" else ""
+    md = [
+        f"Test F1 % (mean ± sample std over seeds) of each trained cell; columns: "
+        f"{what or 'the evaluation file (every episode)'}. `{summary.get('command', '')}`",
+        "",
+        "| model (trained on) | seeds | " + " | ".join(settings) + " |",
+        "|---|---|" + "---|" * len(settings),
+    ]
+    for row in summary["rows"]:
+        cells = [_pct(row["f1"][s]) for s in settings]
+        md.append(f"| {_label(row)} | {len(row['seeds'])} | " + " | ".join(cells) + " |")
+    if summary["kind"] == "size":
+        ks = sorted({int(k) for r in summary["rows"] for k in r["f1_by_n_keypoints"]})
+        md += ["", "F1 % against the number of keypoints K in the scene:", ""]
+        md += ["| model | " + " | ".join(str(k) for k in ks) + " |", "|---|" + "---|" * len(ks)]
+        for row in summary["rows"]:
+            by = row["f1_by_n_keypoints"]
+            md.append(
+                f"| {_label(row)} | "
+                + " | ".join(_pct(by[str(k)]) if str(k) in by else "" for k in ks)
+                + " |"
+            )
+    (out / "evaluate.md").write_text("\n".join(md) + "\n")
+    (out / "evaluate.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _figure(summary, out / "evaluate.png")
+
+
+def _figure(summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for row in summary["rows"]:
+        if summary["kind"] == "noise":
+            xs = [100 * float(s.split("=")[1]) for s in summary["settings"]]
+            stats = [row["f1"][s] for s in summary["settings"]]
+            ax.set_xlabel("noise sigma, % of the mean link length")
+        else:
+            items = sorted(row["f1_by_n_keypoints"].items(), key=lambda kv: int(kv[0]))
+            xs = [int(k) for k, _ in items]
+            stats = [v for _, v in items]
+            ax.set_xlabel("keypoints in the scene, K")
+        ok = [(x, s) for x, s in zip(xs, stats) if s["mean"] is not None]
+        if not ok:
+            continue
+        x, s = zip(*ok)
+        mean = [v["mean"] for v in s]
+        err = [v["std"] or 0.0 for v in s]
+        ax.errorbar(x, mean, yerr=err, marker="o", capsize=3, label=_label(row))
+    ax.set_ylabel("test F1")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m structure_learning.evaluate", description=__doc__.split("\n\n")[0]
+    )
+    sub = parser.add_subparsers(dest="kind", required=True)
+    noise = sub.add_parser("noise", help="F1 against Gaussian keypoint noise on the test part")
+    noise.add_argument("runs", nargs="+", help="train.py run directories")
+    noise.add_argument("--sigmas", nargs="+", type=float, default=[0, 0.005, 0.01, 0.02, 0.05])
+    noise.add_argument("--out", default="reports/robustness")
+    size = sub.add_parser("size", help="F1 on every episode of other dataset files, against K")
+    size.add_argument("runs", nargs="+", help="train.py run directories")
+    size.add_argument("--data", nargs="+", required=True, help="dataset files (.h5)")
+    size.add_argument("--out", default="reports/size")
+    args = parser.parse_args(argv)
+    values = args.sigmas if args.kind == "noise" else args.data
+    if args.kind == "noise" and any(s < 0 for s in values):
+        parser.exit(2, "error: noise sigmas must be >= 0\n")
+    try:
+        evaluate_runs(args.runs, args.kind, values, args.out)
+    except EvaluateError as err:
+        parser.exit(2, f"error: {err}\n")
+    print(f"summary -> {Path(args.out) / 'evaluate.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
