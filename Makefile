@@ -9,11 +9,12 @@ STAMP  := $(VENV)/.installed
 TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= osmesa
 
-.PHONY: help install gl dataset train sweep report demo test test-full lint bench clean
+.PHONY: help install gl dataset dataset-extra train sweep report robustness size demo test \
+	test-full lint bench clean
 
 help: ## list the targets, one line each
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
-	  awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-10s\033[0m %s\n", $$1, $$2}'
+	  awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-13s\033[0m %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -38,6 +39,13 @@ dataset: install ## generate the four full datasets into data/ (1000 episodes ea
 	  $(PY) -m arms dataset=$$d workers=0 overwrite=true $(ARGS) || exit 1; \
 	done
 
+dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes, free bases
+	$(PY) -m arms dataset=scaling workers=0 overwrite=true $(ARGS) || exit 1
+	$(PY) -m arms dataset=multi3_fixed workers=0 overwrite=true $(ARGS) || exit 1
+	$(PY) -m arms dataset=multi4_fixed workers=0 overwrite=true $(ARGS) || exit 1
+	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
+	  overwrite=true $(ARGS)
+
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
 	$(PY) train.py $(ARGS)
 
@@ -49,6 +57,13 @@ sweep: install ## the thesis tables 5.1-5.3 as Hydra multirun sweeps (SEEDS="ran
 
 report: install ## tables and figures from finished runs into reports/
 	$(PY) -m structure_learning.report $(or $(RUNS),multirun outputs) --out reports
+
+robustness: install ## F1 of finished runs (RUNS="dir ...") against keypoint noise
+	$(PY) -m structure_learning.evaluate noise $(RUNS) --out reports/robustness
+
+size: install ## F1 of finished runs (RUNS="dir ...") on longer arms and more arms, by K
+	$(PY) -m structure_learning.evaluate size $(RUNS) --out reports/size \
+	  --data data/scaling.h5 data/multi3_fixed.h5 data/multi4_fixed.h5
 
 demo: install gl ## the main job on a small embedded default: data, train, report (<10 min on 2 cores)
 	$(PY) -m structure_learning.demo $(ARGS)

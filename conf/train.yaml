@@ -37,6 +37,7 @@ augment:
   noise: 0.0        # per episode, sigma uniform in [0, noise] x mean link length
   missing: 0.0      # per episode, missing rate uniform in [0, missing]
   similarity: false
+  remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
 
 # per-keypoint input signals (structure_learning.features.FeatureConfig)
 features:

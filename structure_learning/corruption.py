@@ -68,17 +68,21 @@ class Augment:
     noise: float = 0.0  # per episode, sigma uniform in [0, noise] x its mean link length
     missing: float = 0.0  # per episode, missing rate uniform in [0, missing]
     similarity: bool = False  # random rotation, scale and translation per episode
+    # per episode, each keypoint removed from the scene with this probability (its pairs leave
+    # the loss; at least 3 keypoints stay): the same structure seen in varied company
+    remove: float = 0.0
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
         if not self.noise >= 0:
             raise ValueError(f"augment.noise must be >= 0, got {self.noise}")
-        if not 0 <= self.missing < 1:
-            raise ValueError(f"augment.missing must be in [0, 1), got {self.missing}")
+        for name in ("missing", "remove"):
+            if not 0 <= getattr(self, name) < 1:
+                raise ValueError(f"augment.{name} must be in [0, 1), got {getattr(self, name)}")
 
     @property
     def active(self) -> bool:
-        return bool(self.noise or self.missing or self.similarity)
+        return bool(self.noise or self.missing or self.similarity or self.remove)
 
 
 def _from(cls, cfg, **extra):
@@ -175,9 +179,10 @@ def augment_batch(
     link_scale: torch.Tensor,
     spec: Augment,
     generator: torch.Generator,
-) -> torch.Tensor:
+) -> tuple[torch.Tensor, torch.Tensor]:
     """A training batch with fresh corruption: keypoints [B, K, T, 2] (NaN in padding), mask
-    [B, K], link_scale [B] (mean link length of each episode) -> new keypoints."""
+    [B, K], link_scale [B] (mean link length of each episode) -> (keypoints, mask); the mask
+    loses the keypoints `remove` takes out of the scene."""
     b, k, t, _ = keypoints.shape
     x = keypoints.clone()
     if spec.similarity:
@@ -196,7 +201,15 @@ def augment_batch(
         lost = torch.rand((b, k, t), generator=generator) < rate[:, None, None]
         lost[..., :2] = False  # every keypoint keeps its first two frames
         x = torch.where(lost[..., None] & mask[:, :, None, None], torch.nan, x)
-    return torch.where(mask[:, :, None, None], x, keypoints)
+    x = torch.where(mask[:, :, None, None], x, keypoints)
+    if spec.remove:
+        gone = (torch.rand((b, k), generator=generator) < spec.remove) & mask
+        kept = mask & ~gone
+        short = kept.sum(1) < torch.minimum(mask.sum(1), torch.tensor(3))
+        gone[short] = False  # too few left: the episode stays whole
+        mask = mask & ~gone
+        x = torch.where(mask[:, :, None, None], x, torch.nan)
+    return x, mask
 
 
 def corrupt_episodes(episodes, parts: dict[str, np.ndarray], spec: Corruption):

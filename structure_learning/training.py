@@ -74,7 +74,9 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
         corrupt=_container(cfg.get("corrupt")),
         augment=_container(cfg.get("augment")),
     )
-    augmenting = any((cfg.get("augment") or {}).get(k) for k in ("noise", "missing", "similarity"))
+    augmenting = any(
+        (cfg.get("augment") or {}).get(k) for k in ("noise", "missing", "similarity", "remove")
+    )
     if augmenting and "keypoints" not in MODELS[name][0].inputs:
         raise DataError(
             f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "

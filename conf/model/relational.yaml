@@ -6,6 +6,10 @@ net:
   hidden: 64
   message_layers: 3
   spectral_bands: 8
+  distance_scale: pair    # pair (ends' nearest-neighbour distances) | local | scene
+  aggregation: gated      # gated (learned gate per edge, summed) | mean
+  triangle_neighbours: 6  # third keypoints per pair in the triangle layers (0 = all)
+  node_neighbours: 5      # partners each keypoint gathers messages from, nearest first (0 = all)
   dropout: 0.0
 batch_size: 32         # episodes
 eval_batch_size: 64

@@ -95,15 +95,16 @@ class ObjectBatches(Dataset):
 
     def __getitem__(self, idx: list[int]) -> dict[str, torch.Tensor]:
         ep = self.episodes[torch.as_tensor(idx)]
-        keypoints = self.t.keypoints[ep]
+        keypoints, mask = self.t.keypoints[ep], self.t.valid[ep]
         if self.augment is not None:
-            mask = self.t.valid[ep]
-            keypoints = augment_batch(keypoints, mask, self.scale[ep], self.augment, self.generator)
+            keypoints, mask = augment_batch(
+                keypoints, mask, self.scale[ep], self.augment, self.generator
+            )
         return {
             "xy": self.t.xy[ep],
             "jerk": self.t.jerk[ep],
             "psd": self.t.psd[ep],
-            "mask": self.t.valid[ep],
+            "mask": mask,
             "adjacency": self.t.adjacency[ep].float(),
             "episode": ep,
             "keypoints": keypoints,

@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 EPS = 1e-6
-DISTANCE_SCALES = ("local", "scene")
+DISTANCE_SCALES = ("pair", "local", "scene")
 AGGREGATIONS = ("gated", "mean")
 SUM_SCALE = 4.0  # gated sums are divided by this: about the number of partners a keypoint has
 FEATURE_SCALE = 4.0  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
@@ -34,13 +34,21 @@ class RelationalConfig:
     dropout: float = 0.0
     # The defaults of the two fields below are those of the first version, so checkpoints
     # saved before the fields existed load unchanged; conf/model/relational.yaml sets the
-    # current choices. The unit of the mean-distance feature: "local", the scene's mean
-    # nearest-neighbour distance (about one link, whatever the number of links or arms), or
-    # "scene", the RMS radius of the scene (shrinks as arms get longer).
+    # current choices. The unit of the mean-distance feature: "pair", the geometric mean of
+    # the two ends' nearest-neighbour distances (local: keypoints far away do not change it),
+    # "local", the scene's mean nearest-neighbour distance (about one link, whatever the number
+    # of links or arms, but every keypoint moves it), or "scene", the RMS radius of the scene
+    # (shrinks as arms get longer).
     distance_scale: str = "scene"
     # how a node gathers its edges and an edge its triangles: "gated" (a learned gate per edge,
     # summed: independent of the number of keypoints) or "mean"
     aggregation: str = "mean"
+    # third keypoints per pair in the triangle layers: the M with the smallest geometric excess
+    # (cost grows as K^2 M instead of K^3); 0 = all of them
+    triangle_neighbours: int = 0
+    # partners a keypoint gathers messages from: its M nearest (mean distance); 0 = all. Keeps
+    # the evidence local: keypoints far away (another arm, the far end of this one) stay out
+    node_neighbours: int = 0
 
     def __post_init__(self) -> None:
         if self.aggregation not in AGGREGATIONS:
@@ -67,34 +75,53 @@ def pair_evidence(
     mask:      [B, K] bool, True for real keypoints
     returns    [B, K, K, 8 + bands]
     """
+    return pair_geometry(keypoints, mask, bands, distance_scale)[0]
+
+
+def pair_geometry(
+    keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8, distance_scale: str = "local"
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(pair_evidence [B, K, K, 8 + bands], mean distance of every pair [B, K, K]).
+
+    Each unordered pair is computed once. The scene is centred and scaled in float64 and the
+    pair differences x_i - x_j taken in float64, so the relative precision of a distance does
+    not depend on how far the pair is from the scene's centre; the statistics that follow are
+    float32 (a rigid pair's CV stays near 1e-7, below the 1e-5 floor of its log)."""
     b, k, t, _ = keypoints.shape
     out_dtype = keypoints.dtype if keypoints.dtype.is_floating_point else torch.float32
-    keypoints = keypoints.double()  # rigid pairs have CVs near 1e-7: float32 noise would show
+    keypoints = keypoints.double()
     seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
     x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
-    w = seen.float()
+    w = seen.double()
     # Scene normalisation (translation and scale), over every seen keypoint and frame.
     centre = (x * w[..., None]).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)[:, None]  # [B, 2]
     x = (x - centre[:, None, None]) * w[..., None]
     scale = ((x**2).sum(-1) * w).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)
     x = x / scale.clamp(min=EPS).sqrt()[:, None, None, None]
 
-    diff = x[:, :, None] - x[:, None, :]  # [B, K, K, T, 2]
-    pw = w[:, :, None] * w[:, None, :]  # [B, K, K, T] both keypoints seen
-    d = (diff.pow(2).sum(-1) + EPS**2).sqrt()  # [B, K, K, T]
+    iu, ju = torch.triu_indices(k, k, offset=1, device=keypoints.device)
+    diff = (x[:, iu] - x[:, ju]).float()  # [B, P, T, 2], P = K (K - 1) / 2
+    w = w.float()
+    pw = w[:, iu] * w[:, ju]  # [B, P, T] both keypoints seen
+    d = (diff.pow(2).sum(-1) + EPS**2).sqrt()  # [B, P, T]
     mean_d = _masked_mean(d, pw)
     std_d = _masked_mean((d - mean_d[..., None]) ** 2, pw).sqrt()
     big = torch.finfo(d.dtype).max
     d_max = torch.where(pw > 0, d, torch.full_like(d, -big)).amax(-1)
     d_min = torch.where(pw > 0, d, torch.full_like(d, big)).amin(-1)
     spread = ((d_max - d_min) / mean_d.clamp(min=EPS)).clamp(min=0.0)
-    if distance_scale == "local":  # mean distance in units of the mean nearest-neighbour one
+    full_d = _symmetric(mean_d[..., None], k, iu, ju)[..., 0]  # [B, K, K], 0 on the diagonal
+    if distance_scale in ("local", "pair"):
         k_eye = torch.eye(k, dtype=torch.bool, device=d.device)
         valid = mask[:, :, None] & mask[:, None, :] & ~k_eye
-        nearest = torch.where(valid, mean_d, torch.full_like(mean_d, big)).amin(-1)  # [B, K]
+        nearest = torch.where(valid, full_d, torch.full_like(full_d, big)).amin(-1)  # [B, K]
         has = valid.any(-1)
-        typical = _masked_mean(torch.where(has, nearest, torch.zeros_like(nearest)), has.double())
-        unit_d = mean_d / typical.clamp(min=EPS)[:, None, None]
+        nearest = torch.where(has, nearest, torch.ones_like(nearest)).clamp(min=EPS)
+    if distance_scale == "local":  # in units of the scene's mean nearest-neighbour distance
+        typical = _masked_mean(torch.where(has, nearest, torch.zeros_like(nearest)), has.float())
+        unit_d = mean_d / typical.clamp(min=EPS)[:, None]
+    elif distance_scale == "pair":  # in units of each end's own nearest-neighbour distance
+        unit_d = mean_d / (nearest[:, iu] * nearest[:, ju]).sqrt()
     else:
         unit_d = mean_d
     log_d = d.clamp(min=EPS).log()
@@ -102,8 +129,8 @@ def pair_evidence(
     log_std = _masked_mean((log_d - log_mean[..., None]) ** 2, pw).sqrt()
 
     # Relative velocity between consecutive frames where the pair is seen in both.
-    sw = pw[..., 1:] * pw[..., :-1]  # [B, K, K, T-1]
-    dv = diff[..., 1:, :] - diff[..., :-1, :]  # [B, K, K, T-1, 2]
+    sw = pw[..., 1:] * pw[..., :-1]  # [B, P, T-1]
+    dv = diff[..., 1:, :] - diff[..., :-1, :]  # [B, P, T-1, 2]
     unit = diff[..., :-1, :] / d[..., :-1, None]
     radial = (dv * unit).sum(-1)  # change of length
     total = dv.pow(2).sum(-1)
@@ -114,7 +141,7 @@ def pair_evidence(
 
     # Spectrum of the relative length change, pooled into bands of the rfft bins.
     rel = (d / mean_d[..., None].clamp(min=EPS) - 1.0) * pw
-    power = torch.fft.rfft(rel, dim=-1).abs().pow(2) / t  # [B, K, K, T//2+1]
+    power = torch.fft.rfft(rel, dim=-1).abs().pow(2) / t  # [B, P, T//2+1]
     edges = torch.linspace(0, power.shape[-1], bands + 1, device=d.device).long()
     spectrum = torch.stack(
         [power[..., edges[i] : max(edges[i + 1], edges[i] + 1)].mean(-1) for i in range(bands)],
@@ -133,7 +160,16 @@ def pair_evidence(
         ],
         -1,
     )
-    return torch.cat([stats, (spectrum + 1e-8).log()], -1).to(out_dtype)
+    features = torch.cat([stats, (spectrum + 1e-8).log()], -1)  # [B, P, F]
+    return _symmetric(features, k, iu, ju).to(out_dtype), full_d
+
+
+def _symmetric(values: torch.Tensor, k: int, iu: torch.Tensor, ju: torch.Tensor) -> torch.Tensor:
+    """[B, P, F] values of the pairs i < j -> [B, K, K, F], symmetric, zero on the diagonal."""
+    out = values.new_zeros(values.shape[0], k, k, values.shape[-1])
+    out[:, iu, ju] = values
+    out[:, ju, iu] = values
+    return out
 
 
 def _mlp(inp: int, hidden: int, out: int, dropout: float) -> nn.Sequential:
@@ -194,10 +230,14 @@ class TriangleLayer(nn.Module):
         self.edge = _mlp(2 * hidden, hidden, hidden, dropout)
         self.norm = nn.LayerNorm(hidden)
 
-    def forward(self, e: torch.Tensor, pair_mask: torch.Tensor, excess: torch.Tensor):
-        # e: [B, K, K, H]; pair_mask: [B, K, K]; excess: [B, K, K, K] indexed (i, j, k)
+    def forward(self, e: torch.Tensor, pair_mask: torch.Tensor, excess: torch.Tensor, near=None):
+        # e: [B, K, K, H]; pair_mask: [B, K, K]; excess: [B, K, K, K] indexed (i, j, k);
+        # near: None (every third keypoint) or (index, excess, valid), each [B, K, K, M]: the M
+        # third keypoints of each pair with the smallest excess (see `nearest_thirds`)
         m = pair_mask.float()
         a = self.proj(e) * m[..., None]  # [B, K, K, H]
+        if near is not None:
+            return self._sparse(e, a, *near)
         w = m[:, :, None, :] * m.transpose(1, 2)[:, None, :, :]  # [B, i, j, k]: ik and kj valid
         g = torch.sigmoid(self.gate(excess[..., None])) * w[..., None]  # [B, i, j, k, H]
         if self.aggregation == "gated":  # a sum over the third keypoints each edge selects
@@ -208,18 +248,60 @@ class TriangleLayer(nn.Module):
             t = t / w.sum(-1).clamp(min=1.0)[..., None]
         return self.norm(e + self.edge(torch.cat([e, t], -1)))
 
+    def _sparse(self, e, a, index, excess, valid):
+        b, k, _, h = a.shape
+        if self.aggregation == "gated":
+            a = a * torch.sigmoid(self.select(e))
+        # rows of a flattened to [B K K, H]: (b, i, k) -> (b K + i) K + k; indexing (not gather
+        # on an expanded view) keeps the backward pass at the size of `a`
+        flat = a.reshape(b * k * k, h)
+        row = torch.arange(b, device=a.device)[:, None, None, None] * k
+        i = torch.arange(k, device=a.device)[None, :, None, None]
+        j = torch.arange(k, device=a.device)[None, None, :, None]
+        a_ik = flat[((row + i) * k + index).reshape(-1)].reshape(*index.shape, h)  # a[b, i, idx]
+        a_jk = flat[((row + j) * k + index).reshape(-1)].reshape(*index.shape, h)  # a[b, j, idx]
+        g = torch.sigmoid(self.gate(excess[..., None])) * valid[..., None]
+        t = (a_ik * a_jk * g).sum(3)
+        if self.aggregation == "gated":
+            t = t / SUM_SCALE
+        else:
+            t = t / valid.sum(-1).clamp(min=1.0)[..., None]
+        return self.norm(e + self.edge(torch.cat([e, t], -1)))
+
+
+def nearest_thirds(excess: torch.Tensor, pair_mask: torch.Tensor, m: int):
+    """For every pair (i, j), the `m` third keypoints k with the smallest geometric excess (the
+    ones nearest to lying between i and j): (index, excess clamped at 10, valid), each
+    [B, K, K, m]. `excess` is unclamped, so exact ties (which would make the choice depend on
+    the keypoint order) do not happen in practice."""
+    w = pair_mask[:, :, None, :] & pair_mask.transpose(1, 2)[:, None, :, :]  # ik and kj valid
+    big = torch.finfo(excess.dtype).max
+    ranked = torch.where(w, excess, torch.full_like(excess, big))
+    value, index = torch.topk(ranked, m, dim=-1, largest=False)
+    valid = (value < big).to(excess.dtype)
+    return index, torch.where(value < big, value.clamp(max=10.0), torch.zeros_like(value)), valid
+
+
+def nearest_partners(distance: torch.Tensor, pair_mask: torch.Tensor, m: int) -> torch.Tensor:
+    """[B, K, K] bool: j is among the `m` keypoints nearest to i (mean distance), i != j."""
+    big = torch.finfo(distance.dtype).max
+    ranked = torch.where(pair_mask, distance, torch.full_like(distance, big))
+    value, index = torch.topk(ranked, m, dim=-1, largest=False)
+    near = torch.zeros_like(pair_mask).scatter_(-1, index, value < big)
+    return near & pair_mask
+
 
 def triangle_excess(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """(D_ik + D_kj - D_ij) / D_ij of the mean pair distances D: [B, K, K, K] as (i, j, k)."""
-    out_dtype = keypoints.dtype if keypoints.dtype.is_floating_point else torch.float32
-    keypoints = keypoints.double()
-    seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]
-    x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
-    w = (seen[:, :, None] & seen[:, None, :]).float()
-    d = ((x[:, :, None] - x[:, None, :]).pow(2).sum(-1) + EPS**2).sqrt()
-    dm = _masked_mean(d, w)  # [B, K, K]
+    return excess_of(pair_geometry(keypoints, mask)[1])
+
+
+def excess_of(dm: torch.Tensor, clamp: bool = True) -> torch.Tensor:
+    """The geometric excess [B, K, K, K] (i, j, k) from mean pair distances dm [B, K, K]
+    (clamped at 10 for the gates; unclamped for ranking, where the clamp would make ties)."""
     excess = dm[:, :, None, :] + dm.transpose(1, 2)[:, None, :, :] - dm[..., None]
-    return (excess / dm[..., None].clamp(min=EPS)).clamp(max=10.0).to(out_dtype)
+    excess = excess / dm[..., None].clamp(min=EPS)
+    return excess.clamp(max=10.0) if clamp else excess
 
 
 class Relational(nn.Module):
@@ -246,12 +328,17 @@ class Relational(nn.Module):
         k = keypoints.shape[1]
         eye = torch.eye(k, dtype=torch.bool, device=mask.device)
         pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
-        evidence = pair_evidence(
+        evidence, distance = pair_geometry(
             keypoints, mask, self.config.spectral_bands, self.config.distance_scale
         )
         e = self.embed(evidence / FEATURE_SCALE)
-        excess = triangle_excess(keypoints, mask)
+        excess = excess_of(distance, clamp=False)
+        m = self.config.triangle_neighbours
+        near = nearest_thirds(excess, pair_mask, m) if 0 < m < k - 2 else None
+        excess = excess.clamp(max=10.0).to(e.dtype)
+        m = self.config.node_neighbours
+        gather = nearest_partners(distance, pair_mask, m) if 0 < m < k - 1 else pair_mask
         for layer, triangle in zip(self.layers, self.triangles):
-            e = triangle(layer(e, pair_mask), pair_mask, excess)
+            e = triangle(layer(e, gather), pair_mask, excess, near)
         logits = self.out(e).squeeze(-1)
         return 0.5 * (logits + logits.transpose(1, 2))

@@ -123,12 +123,12 @@ def test_augment_batch_noise_missing_and_padding():
     mask = torch.ones(4, 5, dtype=torch.bool)
     mask[0, 3:] = False
     kp[0, 3:] = torch.nan
-    out = augment_batch(kp, mask, torch.ones(4), Augment(noise=0.1, missing=0.3), g)
+    out, _ = augment_batch(kp, mask, torch.ones(4), Augment(noise=0.1, missing=0.3), g)
     assert torch.isnan(out[0, 3:]).all()  # padding stays padding
     delta = (out - kp)[mask[:, :, None, None].expand_as(kp) & ~torch.isnan(out)]
     assert 0 < delta.abs().max() < 1.0  # sigma at most 0.1 x link length 1
     assert torch.isnan(out[mask]).any()
-    again = augment_batch(kp, mask, torch.ones(4), Augment(noise=0.1, missing=0.3),
+    again, _ = augment_batch(kp, mask, torch.ones(4), Augment(noise=0.1, missing=0.3),
                           torch.Generator().manual_seed(0))  # fmt: skip
     assert torch.equal(torch.nan_to_num(out), torch.nan_to_num(again))
 
@@ -223,3 +223,17 @@ def test_corrupted_episodes_object_is_a_copy(data_dir):
     out = corrupt_episodes(ep, parts, Corruption(noise=0.1))
     assert out is not ep and not np.array_equal(out["keypoints"][:2], ep["keypoints"][:2])
     assert corrupt_episodes(ep, parts, Corruption()) is ep
+
+
+def test_augment_remove_takes_keypoints_out_of_the_scene_and_the_loss():
+    g = torch.Generator().manual_seed(1)
+    kp = torch.randn(64, 6, 20, 2)
+    mask = torch.ones(64, 6, dtype=torch.bool)
+    mask[:, 5] = False  # one padded slot
+    kp[:, 5] = torch.nan
+    out, kept = augment_batch(kp, mask, torch.ones(64), Augment(remove=0.5), g)
+    assert not (kept & ~mask).any()  # nothing comes back
+    assert (kept.sum(1) >= 3).all() and (kept.sum(1) < 5).any()
+    assert torch.isnan(out[~kept]).all() and torch.equal(out[kept], kp[kept])
+    with pytest.raises(ValueError, match="augment.remove must be in"):
+        Augment(remove=1.0)

@@ -18,10 +18,49 @@ def scene():
     return kp, ep["links"][i], ep["adjacency"][i, :n, :n]
 
 
-@pytest.fixture(scope="module")
-def model():
+#: the first version (the dataclass defaults) and the current one (conf/model/relational.yaml),
+#: with few enough triangle neighbours that the sparse path runs on the test scene
+VARIANTS = {
+    "first": {},
+    "current": {
+        "distance_scale": "pair",
+        "aggregation": "gated",
+        "triangle_neighbours": 3,
+        "node_neighbours": 4,
+    },
+}
+
+
+@pytest.fixture(scope="module", params=sorted(VARIANTS))
+def model(request):
     torch.manual_seed(0)
-    return Relational(RelationalConfig(hidden=16, message_layers=2)).eval()
+    net = Relational(RelationalConfig(hidden=16, message_layers=2, **VARIANTS[request.param]))
+    return net.eval()
+
+
+def test_sparse_triangles_equal_dense_ones_when_every_third_keypoint_is_kept(scene):
+    torch.manual_seed(0)
+    dense = Relational(RelationalConfig(hidden=16, aggregation="gated")).eval()
+    sparse = Relational(RelationalConfig(hidden=16, aggregation="gated")).eval()
+    sparse.load_state_dict(dense.state_dict())
+    k = scene[0].shape[1]
+    sparse.config.triangle_neighbours = k - 3  # the sparse path, keeping all but one
+    assert not torch.allclose(_logits(sparse, scene[0]), _logits(dense, scene[0]))
+    # with every third keypoint the sum is the same as the dense einsum
+    from structure_learning.models import relational as R
+
+    kp = torch.tensor(scene[0], dtype=torch.float32).permute(1, 0, 2)[None]
+    mask = torch.ones(1, k, dtype=torch.bool)
+    pair_mask = mask[:, :, None] & mask[:, None, :] & ~torch.eye(k, dtype=torch.bool)
+    ev, dist = R.pair_geometry(kp, mask)
+    e = dense.embed(ev / R.FEATURE_SCALE)
+    excess = R.excess_of(dist)
+    layer = dense.triangles[0]
+    with torch.no_grad():
+        full = layer(e, pair_mask, excess)
+        near = layer(e, pair_mask, excess, R.nearest_thirds(excess, pair_mask, k - 2))
+    off = ~torch.eye(k, dtype=torch.bool)  # (i, i) is no pair: the dense path fills it anyway
+    torch.testing.assert_close(near[0][off], full[0][off], atol=1e-5, rtol=1e-4)
 
 
 def _logits(model, kp: np.ndarray, k_pad: int = 0) -> torch.Tensor:
@@ -37,7 +76,7 @@ def _logits(model, kp: np.ndarray, k_pad: int = 0) -> torch.Tensor:
 def test_symmetric_and_padding_invariant(model, scene):
     kp, _, _ = scene
     lg = _logits(model, kp)
-    assert torch.allclose(lg, lg.T)
+    assert torch.allclose(lg, lg.T, atol=1e-6)
     padded = _logits(model, kp, k_pad=5)
     k = kp.shape[1]
     assert torch.allclose(padded[:k, :k], lg, atol=1e-5)
@@ -103,3 +142,28 @@ def test_drop_and_resample_frames():
     assert half.shape == (50, 3, 2)
     assert half[0, 0, 0] == 0 and half[-1, 0, 0] == 99
     assert np.allclose(np.diff(half[:, 0, 0]), 99 / 49)
+
+
+def test_far_keypoints_do_not_reach_a_pair_through_the_local_gathering(scene):
+    """With node_neighbours, a pair's logit does not move when a keypoint far from both of its
+    ends moves (within the pair's own neighbourhoods and the message depth)."""
+    from structure_learning.models import relational as R
+
+    kp, _, _ = scene
+    d = np.linalg.norm(kp[:, :, None] - kp[:, None, :], axis=-1).mean(0)  # [K, K]
+    i, j = np.unravel_index(np.argmin(d + np.eye(len(d)) * 1e9), d.shape)  # nearest pair
+    far = int(np.argmax(d[i] + d[j]))
+    torch.manual_seed(0)
+    net = R.Relational(
+        R.RelationalConfig(hidden=16, message_layers=1, node_neighbours=2, triangle_neighbours=2)
+    ).eval()
+    moved = kp.copy()
+    moved[:, far] += np.random.default_rng(0).normal(0, 0.01, moved[:, far].shape)
+    a, b = _logits(net, kp), _logits(net, moved)
+    near_i = np.argsort(d[i] + np.eye(len(d))[i] * 1e9)[:2]
+    near_j = np.argsort(d[j] + np.eye(len(d))[j] * 1e9)[:2]
+    if far in (*near_i, *near_j):
+        pytest.skip("the scene has no keypoint far from both ends")
+    assert (b - a).abs().max() > 1e-4  # the far keypoint's own pairs do change
+    # the nearest-thirds of (i, j) may include `far` only if its excess is small: check it is not
+    assert abs(float(b[i, j] - a[i, j])) < 1e-5
