@@ -285,6 +285,14 @@ FIGURE_TEXT = {
 }
 
 
+def _is_evaluation(metrics: dict) -> bool:
+    """A scored checkpoint, or a run whose test part alone was corrupted (its training was
+    clean: its score belongs to a robustness table, not to the clean cell)."""
+    corrupt = str(metrics.get("corrupt", "none"))
+    parts = corrupt.rsplit(" on ", 1)[-1].split("/") if corrupt != "none" else []
+    return bool(metrics.get("evaluated_checkpoint")) or (bool(parts) and "train" not in parts)
+
+
 def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples: int = 4) -> dict:
     """Write results.md, results.json and figures/ into `out_dir`; return the JSON document."""
     out_dir = Path(out_dir)
@@ -294,6 +302,16 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples:
         raise FileNotFoundError(
             f"no training runs (metrics.json) under {where}: run `make demo` or `make sweep` first"
         )
+    # scores of trained checkpoints under other conditions (structure_learning.evaluate) are
+    # not training runs of a table cell: counted, left out of the tables
+    evaluations = [r for r in runs if _is_evaluation(r.metrics)]
+    runs = [r for r in runs if not _is_evaluation(r.metrics)]
+    if evaluations:
+        skipped = [
+            *skipped,
+            f"{len(evaluations)} evaluations of trained checkpoints (checkpoint= or corrupt=; "
+            f"summarised by structure_learning.evaluate) left out of the tables",
+        ]
     cells = group_runs(runs)
     thesis = thesis_results()
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -3,13 +3,21 @@
 Rigid links keep their lengths, and motion is equivariant to rotation and translation, so the
 model reads the scene only through quantities that are invariant to rotation, translation and
 scale: per pair (i, j), statistics of the distance d_ij(t) over time (coefficient of variation,
-range, spread of log d), the radial and tangential parts of the relative velocity, and the
-spectrum of d_ij(t) pooled into a few bands. These edge features enter an MLP; message passing
-between edges that share a keypoint (edge -> node by masked mean and max, node -> edge by
-symmetric sums and products) gives every pair the context of its neighbours; a linear layer
-reads a link logit off each edge. No positional input, so the model is permutation-equivariant;
-every operation is symmetric in (i, j), so the logits are symmetric. Frames where a keypoint is
-missing (NaN) are left out of its pairs' statistics.
+range, spread of log d), the radial and tangential parts of the relative velocity, the spectrum
+of d_ij(t) pooled into a few bands, and the mean distance in a local unit (by default the two
+ends' nearest-neighbour distances, so keypoints far away do not change it). These edge features
+enter an MLP; message passing between edges that share a keypoint (edge -> node by a gated sum
+and a max over the keypoint's nearest partners, node -> edge by symmetric sums and products)
+and through third keypoints (edge -> edge over the third keypoints nearest to lying between the
+pair's ends, gated by that geometric excess) gives every pair the context of its neighbourhood;
+a linear layer reads a link logit off each edge. No positional input, so the model is
+permutation-equivariant; every operation is symmetric in (i, j), so the logits are symmetric.
+Frames where a keypoint is missing (NaN) are left out of its pairs' statistics. With the
+neighbour limits the cost grows as K^2 (not K^3) in the number of keypoints K.
+
+The dataclass defaults are the first version of the model (global mean aggregation over every
+partner and every third keypoint, distances in units of the scene's RMS radius), so files saved
+before the options existed load unchanged; conf/model/relational.yaml selects the current one.
 """
 
 from __future__ import annotations

@@ -88,3 +88,13 @@ def test_bad_input_is_one_line_and_exit_2(runs, tmp_path, capsys):
         assert exc.value.code == 2
         err = capsys.readouterr().err.strip()
         assert message in err and len(err.splitlines()) == 1
+
+
+def test_report_leaves_evaluations_out_of_the_tables(runs, tmp_path):
+    from structure_learning.report import build_report
+
+    root, data, out = runs
+    main(["noise", str(out["rigidity"]), "--sigmas", "0.1", "--out", str(tmp_path / "ev")])
+    doc = build_report([out["rigidity"], tmp_path / "ev"], tmp_path / "report", n_samples=1)
+    assert doc["n_runs"] == 1  # the training run only
+    assert any("1 evaluations of trained checkpoints" in note for note in doc["skipped"])
