@@ -29,6 +29,8 @@ from structure_learning.io import InputError
 #: fewest frames any model accepts (the distance statistics of `rigidity` need a few dozen
 #: frames of motion to separate links from joints)
 MIN_FRAMES = 20
+#: the inputs of a model that reads raw positions only (relational): any T >= MIN_FRAMES works
+GEOMETRY_INPUTS = {"keypoints", "mask"}
 #: at most this many windows of a long sequence are run through a trained model
 MAX_WINDOWS = 8
 
@@ -193,11 +195,18 @@ class TrainedPredictor(Predictor):
         self.device = device
         return self
 
+    @property
+    def geometry_only(self) -> bool:
+        """The network reads raw positions only (no per-keypoint features of a fixed T)."""
+        return set(self.inputs) <= GEOMETRY_INPUTS
+
     def windows(self, x: np.ndarray) -> np.ndarray:
-        """[T, K, 2] -> [W, n_frames, K, 2]: resampled up, or overlapping windows."""
+        """[T, K, 2] -> [W, n_frames, K, 2]: resampled up, or overlapping windows. A model that
+        reads only positions takes a shorter clip as it is: interpolated frames would bend the
+        distances of rigid links (a chord is shorter than its arc)."""
         n = self.n_frames
         t = x.shape[0]
-        if n is None or t == n:
+        if n is None or t == n or (t < n and self.geometry_only):
             return x[None]
         if t < n:
             src = np.linspace(0, t - 1, n)
@@ -246,8 +255,10 @@ class TrainedPredictor(Predictor):
         n_kp = np.array([r.shape[1] for r in rows])
         for r, x in enumerate(rows):
             kp[r, :, : x.shape[1]] = x
-        feats = episode_features(kp, n_kp, self.packaged.feature_config)
-        feats = {k: torch.from_numpy(v).to(self.device) for k, v in feats.items()}
+        feats = {}
+        if not self.geometry_only:
+            feats = episode_features(kp, n_kp, self.packaged.feature_config)
+            feats = {k: torch.from_numpy(v).to(self.device) for k, v in feats.items()}
         # raw positions [R, K, T, 2] for models that read geometry (NaN in padding)
         feats["keypoints"] = torch.from_numpy(kp.swapaxes(1, 2).astype(np.float32)).to(self.device)
         valid = torch.from_numpy(np.arange(k_max)[None] < n_kp[:, None]).to(self.device)
@@ -262,10 +273,7 @@ class TrainedPredictor(Predictor):
         chunks = []
         n = valid.shape[0]
         for s in range(0, n, self.batch_episodes):
-            args = {
-                name: feats[name][s : s + self.batch_episodes]
-                for name in ("xy", "jerk", "psd", "keypoints")
-            }
+            args = {name: feats[name][s : s + self.batch_episodes] for name in feats}
             args["mask"] = valid[s : s + self.batch_episodes]
             logits = self.network(*[args[name] for name in self.inputs])
             chunks.append(torch.sigmoid(logits).double().cpu().numpy())
@@ -320,7 +328,8 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
         ) from None
     network.eval()
     n_frames = packaged.input.get("n_frames")
-    min_frames = max(MIN_FRAMES, cfg.nperseg)
+    geometry_only = set(MODEL_INPUTS[packaged.model]) <= GEOMETRY_INPUTS
+    min_frames = MIN_FRAMES if geometry_only else max(MIN_FRAMES, cfg.nperseg)
     k_max = packaged.model_kwargs.get("k_max") if MODEL_LEVEL[packaged.model] == "pair" else None
     if packaged.model == "lstm_context" and k_max is None:
         k_max = 16

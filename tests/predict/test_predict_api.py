@@ -76,3 +76,11 @@ def test_package_import_stays_cheap():
         "f = structure_learning.infer_structure; assert callable(f)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_short_clips_are_read_as_they_are_by_the_default_model():
+    # 40 frames of a 4-link chain: the relational model reads positions only, so nothing is
+    # resampled (interpolated frames would make rigid links look elastic)
+    x = chain(4, t=40, seed=1)
+    r = infer_structure(x)
+    np.testing.assert_array_equal(r.adjacency, chain_adjacency(4))

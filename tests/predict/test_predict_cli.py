@@ -123,7 +123,8 @@ def _save(tmp_path, x, name="a.npy"):
 BAD_ARRAYS = {
     "not [T, K, 2]": (lambda: np.zeros((50, 4, 3)), "shape [T, K, 2]"),
     "K < 2": (lambda: chain(3)[:, :1], "at least 2 keypoints"),
-    # the minimum is the model's (58 frames, the Welch segment, for the default relational)
+    # the minimum is the model's (20 frames for the default relational, which reads positions
+    # only; a model of per-keypoint features needs its Welch segment, 58 frames by default)
     "T below the minimum": (lambda: chain(3)[:10], "frames; got 10"),
     "NaN keypoint": (
         lambda: np.where(np.arange(4)[None, :, None] == 2, np.nan, chain(3)),
