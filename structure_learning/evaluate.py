@@ -5,8 +5,8 @@
 
 Each RUN_DIR is a run of `train.py` (its config.yaml, metrics.json and, for trained models,
 checkpoints/best.ckpt). Every (run, setting) is one `train.py checkpoint=<best.ckpt>` evaluation,
-written as a run directory of its own under --out (skipped when its metrics.json exists, so an
-interrupted evaluation loses no finished work). `noise` corrupts the test part with Gaussian
+written as a run directory of its own under <--out>/runs/ (skipped when its metrics.json exists,
+so an interrupted evaluation loses no finished work). `noise` corrupts the test part with Gaussian
 noise of sigma = a fraction of the mean link length (`corrupt.noise`; the physics baselines keep
 the cv threshold they fitted on clean data); `size` scores every episode of other files
 (`data.split=all`), e.g. longer arms and scenes with more arms. The summary (mean and sample std
@@ -50,7 +50,9 @@ def _source(run_dir: Path) -> tuple[dict, object]:
     return metrics, cfg
 
 
-def _setting_cfg(cfg, metrics: dict, run_dir: Path, out_dir: Path, kind: str, value):
+def _setting_cfg(
+    cfg, metrics: dict, run_dir: Path, out_dir: Path, kind: str, value, refit: bool = False
+):
     cfg = cfg.copy()
     OmegaConf.set_struct(cfg, False)
     cfg.paths.output_dir = str(out_dir)
@@ -58,7 +60,11 @@ def _setting_cfg(cfg, metrics: dict, run_dir: Path, out_dir: Path, kind: str, va
     cfg.trainer_profile = str(metrics.get("trainer", "default"))
     cfg.resume = False
     cfg.corrupt = {"parts": ["test"], "seed": 0}
-    if str(cfg.model.name) in PHYSICS:
+    if str(cfg.model.name) in PHYSICS and refit:  # threshold fitted on the corrupted train+val
+        cfg.model.cv_threshold = "fit"
+        cfg.corrupt.parts = ["train", "val", "test"]
+        cfg.checkpoint = None
+    elif str(cfg.model.name) in PHYSICS:
         cfg.model.cv_threshold = float(metrics["cv_threshold"])  # fitted on the clean data
         cfg.checkpoint = None
     else:
@@ -84,9 +90,16 @@ def _setting_name(kind: str, value) -> str:
 
 
 def evaluate_runs(
-    run_dirs: Sequence[str | Path], kind: str, values: Sequence, out: str | Path, log=print
+    run_dirs: Sequence[str | Path],
+    kind: str,
+    values: Sequence,
+    out: str | Path,
+    log=print,
+    refit_physics: bool = False,
 ) -> dict:
-    """Evaluate every run in every setting; returns the summary written to `out`."""
+    """Evaluate every run in every setting; returns the summary written to `out`. With
+    `refit_physics`, the physics baselines are scored twice: with their clean threshold and
+    with one refitted on the corrupted train and val parts (row `<model> refit`)."""
     from structure_learning.training import train
 
     out = Path(out)
@@ -97,26 +110,43 @@ def evaluate_runs(
         sources.append((d, metrics, cfg))
     if not sources:
         raise EvaluateError("no run directories given")
+    jobs = [(d, metrics, cfg, False) for d, metrics, cfg in sources]
+    if refit_physics and kind == "noise":
+        jobs += [(d, m, c, True) for d, m, c in sources if m["model"] in PHYSICS]
     results = []
-    for d, metrics, cfg in sources:
+    for d, metrics, cfg, refit in jobs:
         for value in values:
             name = _setting_name(kind, value)
-            target = out / d.name / name
+            target = out / "runs" / (d.name + (",refit" if refit else "")) / name
             done = target / "metrics.json"
             if done.is_file():
                 result = json.loads(done.read_text())
-                log(f"{d.name} {name}: done before (f1 {result['test']['f1']:.4f})")
+                log(f"{target.parent.name} {name}: done before (f1 {result['test']['f1']:.4f})")
             else:
                 try:
-                    result, _ = train(_setting_cfg(cfg, metrics, d, target, kind, value))
+                    result, _ = train(_setting_cfg(cfg, metrics, d, target, kind, value, refit))
                 except DataError as err:
                     raise EvaluateError(f"{d.name} {name}: {err}") from None
-                log(f"{d.name} {name}: f1 {result['test']['f1']:.4f}")
-            results.append((metrics, name, result))
+                log(f"{target.parent.name} {name}: f1 {result['test']['f1']:.4f}")
+            source = {**metrics, "trained_with": _training_options(cfg)}
+            if refit:
+                source["model"] = metrics["model"] + " refit"
+            results.append((source, name, result))
     summary = summarise(results, kind, [_setting_name(kind, v) for v in values])
     summary["command"] = "python -m structure_learning.evaluate " + " ".join(sys.argv[1:])
     write_summary(summary, out)
     return summary
+
+
+def _training_options(cfg) -> str:
+    """The data options a run was trained with (`augment.noise=0.05`, ...), or ''."""
+    out = []
+    for group in ("augment", "corrupt"):
+        node = cfg.get(group) or {}
+        if group == "corrupt" and "train" not in list(node.get("parts") or []):
+            continue
+        out += [f"{group}.{k}={v}" for k, v in node.items() if k not in ("parts", "seed") and v]
+    return " ".join(out)
 
 
 def _row_key(metrics: dict) -> tuple[str, str, str, str]:
@@ -130,7 +160,8 @@ def summarise(results: list[tuple[dict, str, dict]], kind: str, settings: list[s
         row = rows.setdefault(
             _row_key(source),
             {"model": source["model"], "data": source["data"], "kinematics": source["kinematics"],
-             "config_id": source["config_id"], "seeds": set(), "f1": {}, "by_k": {}},
+             "config_id": source["config_id"], "trained_with": source.get("trained_with", ""),
+             "seeds": set(), "f1": {}, "by_k": {}},
         )  # fmt: skip
         row["seeds"].add(int(source["seed"]))
         row["f1"].setdefault(name, []).append(result["test"]["f1"])
@@ -140,7 +171,7 @@ def summarise(results: list[tuple[dict, str, dict]], kind: str, settings: list[s
     for row in rows.values():
         out_rows.append(
             {
-                **{k: row[k] for k in ("model", "data", "kinematics", "config_id")},
+                **{k: row[k] for k in ("model", "data", "kinematics", "config_id", "trained_with")},
                 "seeds": sorted(row["seeds"]),
                 "f1": {s: Stat.of(row["f1"].get(s, [])).to_json() for s in settings},
                 "f1_by_n_keypoints": {
@@ -165,7 +196,8 @@ def _pct(stat: dict) -> str:
 
 
 def _label(row: dict) -> str:
-    return f"{row['model']} ({row['data']}, {row['kinematics']}, {row['config_id'][:6]})"
+    extra = f", {row['trained_with']}" if row.get("trained_with") else ""
+    return f"{row['model']} ({row['data']}, {row['kinematics']}{extra}, {row['config_id'][:6]})"
 
 
 def write_summary(summary: dict, out: Path) -> None:
@@ -240,6 +272,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     noise.add_argument("runs", nargs="+", help="train.py run directories")
     noise.add_argument("--sigmas", nargs="+", type=float, default=[0, 0.005, 0.01, 0.02, 0.05])
     noise.add_argument("--out", default="reports/robustness")
+    noise.add_argument(
+        "--refit-physics",
+        action="store_true",
+        help="also score rigidity baselines with a threshold refitted on the noisy train part",
+    )
     size = sub.add_parser("size", help="F1 on every episode of other dataset files, against K")
     size.add_argument("runs", nargs="+", help="train.py run directories")
     size.add_argument("--data", nargs="+", required=True, help="dataset files (.h5)")
@@ -249,7 +286,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.kind == "noise" and any(s < 0 for s in values):
         parser.exit(2, "error: noise sigmas must be >= 0\n")
     try:
-        evaluate_runs(args.runs, args.kind, values, args.out)
+        evaluate_runs(
+            args.runs,
+            args.kind,
+            values,
+            args.out,
+            refit_physics=getattr(args, "refit_physics", False),
+        )
     except EvaluateError as err:
         parser.exit(2, f"error: {err}\n")
     print(f"summary -> {Path(args.out) / 'evaluate.md'}")

@@ -53,11 +53,27 @@ def test_noise_sweep_writes_one_run_per_setting_and_a_summary(runs, tmp_path, ca
     assert rows["relational"]["f1"]["noise=0"]["mean"] == pytest.approx(clean["test"]["f1"])
     rig = json.loads((out["rigidity"] / "metrics.json").read_text())
     assert rows["rigidity"]["f1"]["noise=0"]["mean"] == pytest.approx(rig["test"]["f1"])
-    noisy = json.loads((tmp_path / "rigidity" / "noise=0.2" / "metrics.json").read_text())
+    noisy = json.loads((tmp_path / "runs" / "rigidity" / "noise=0.2" / "metrics.json").read_text())
     assert noisy["corrupt"] == "noise 0.2 on test" and noisy["cv_threshold"] == rig["cv_threshold"]
     assert (tmp_path / "evaluate.png").is_file() and "noise=0.2" in (
         tmp_path / "evaluate.md"
     ).read_text()
+    # the physics baseline refitted on the noisy training part is a row of its own
+    main(["noise", str(out["rigidity"]), "--sigmas", "0.2", "--refit-physics",
+          "--out", str(tmp_path / "refit")])  # fmt: skip
+    refit = json.loads((tmp_path / "refit" / "evaluate.json").read_text())
+    assert {r["model"] for r in refit["rows"]} == {"rigidity", "rigidity refit"}
+    fitted = json.loads(
+        (
+            tmp_path
+            / "refit"
+            / "runs"
+            / f"{out['rigidity'].name},refit"
+            / "noise=0.2"
+            / "metrics.json"
+        ).read_text()
+    )
+    assert fitted["cv_threshold"] > rig["cv_threshold"]  # noise needs a looser threshold
     # a second call finds the finished evaluations and redoes none
     capsys.readouterr()
     main(["noise", str(out["rigidity"]), "--sigmas", "0", "0.2", "--out", str(tmp_path)])
@@ -72,7 +88,9 @@ def test_size_scores_every_episode_of_other_files_by_k(runs, tmp_path):
     row = summary["rows"][0]
     n = read_episodes(other)["n_keypoints"]
     assert sorted(int(k) for k in row["f1_by_n_keypoints"]) == sorted(set(n.tolist()))
-    run = json.loads((tmp_path / "relational" / "data=multi_fixed" / "metrics.json").read_text())
+    run = json.loads(
+        (tmp_path / "runs" / "relational" / "data=multi_fixed" / "metrics.json").read_text()
+    )
     assert run["data"] == "multi_fixed" and run["test"]["n_pairs"] == int((n * (n - 1) // 2).sum())
 
 
