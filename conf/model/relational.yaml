@@ -10,6 +10,7 @@ net:
   aggregation: gated      # gated (learned gate per edge, summed) | mean
   triangle_neighbours: 6  # third keypoints per pair in the triangle layers (0 = all)
   node_neighbours: 5      # partners each keypoint gathers messages from, nearest first (0 = all)
+  spectral_spacing: log   # widths of the spectral bands: log (lowest bins resolved) | linear
   dropout: 0.0
 batch_size: 32         # episodes
 eval_batch_size: 64

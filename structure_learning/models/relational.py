@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -57,8 +58,14 @@ class RelationalConfig:
     # partners a keypoint gathers messages from: its M nearest (mean distance); 0 = all. Keeps
     # the evidence local: keypoints far away (another arm, the far end of this one) stay out
     node_neighbours: int = 0
+    # widths of the spectral bands: "linear" (equal) or "log" (the lowest bins resolved)
+    spectral_spacing: str = "linear"
 
     def __post_init__(self) -> None:
+        if self.spectral_spacing not in ("linear", "log"):
+            raise ValueError(
+                f"spectral_spacing must be linear or log, not {self.spectral_spacing!r}"
+            )
         if self.aggregation not in AGGREGATIONS:
             raise ValueError(
                 f"aggregation must be one of {', '.join(AGGREGATIONS)}, not {self.aggregation!r}"
@@ -75,7 +82,11 @@ def _masked_mean(x: torch.Tensor, w: torch.Tensor, dim: int = -1) -> torch.Tenso
 
 
 def pair_evidence(
-    keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8, distance_scale: str = "local"
+    keypoints: torch.Tensor,
+    mask: torch.Tensor,
+    bands: int = 8,
+    distance_scale: str = "local",
+    spacing: str = "linear",
 ) -> torch.Tensor:
     """Invariant features of every keypoint pair.
 
@@ -83,11 +94,15 @@ def pair_evidence(
     mask:      [B, K] bool, True for real keypoints
     returns    [B, K, K, 8 + bands]
     """
-    return pair_geometry(keypoints, mask, bands, distance_scale)[0]
+    return pair_geometry(keypoints, mask, bands, distance_scale, spacing)[0]
 
 
 def pair_geometry(
-    keypoints: torch.Tensor, mask: torch.Tensor, bands: int = 8, distance_scale: str = "local"
+    keypoints: torch.Tensor,
+    mask: torch.Tensor,
+    bands: int = 8,
+    distance_scale: str = "local",
+    spacing: str = "linear",
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """(pair_evidence [B, K, K, 8 + bands], mean distance of every pair [B, K, K]).
 
@@ -150,7 +165,7 @@ def pair_geometry(
     # Spectrum of the relative length change, pooled into bands of the rfft bins.
     rel = (d / mean_d[..., None].clamp(min=EPS) - 1.0) * pw
     power = torch.fft.rfft(rel, dim=-1).abs().pow(2) / t  # [B, P, T//2+1]
-    edges = torch.linspace(0, power.shape[-1], bands + 1, device=d.device).long()
+    edges = band_edges(power.shape[-1], bands, spacing).to(d.device)
     spectrum = torch.stack(
         [power[..., edges[i] : max(edges[i + 1], edges[i] + 1)].mean(-1) for i in range(bands)],
         -1,
@@ -170,6 +185,16 @@ def pair_geometry(
     )
     features = torch.cat([stats, (spectrum + 1e-8).log()], -1)  # [B, P, F]
     return _symmetric(features, k, iu, ju).to(out_dtype), full_d
+
+
+def band_edges(n_bins: int, bands: int, spacing: str = "linear") -> torch.Tensor:
+    """Edges [bands + 1] of the rfft bins pooled into each band. "linear": equal widths from
+    bin 0; "log": geometric widths from bin 1 (the mean-free signal has no DC), so the few
+    lowest bins, where motion of a few cycles per episode lives, get bands of their own."""
+    if spacing == "log":
+        edges = torch.logspace(0, float(np.log10(max(n_bins, 2))), bands + 1).round().long()
+        return edges.clamp(max=max(n_bins - 1, 0))  # every band starts at a real bin
+    return torch.linspace(0, n_bins, bands + 1).long()
 
 
 def _symmetric(values: torch.Tensor, k: int, iu: torch.Tensor, ju: torch.Tensor) -> torch.Tensor:
@@ -337,7 +362,11 @@ class Relational(nn.Module):
         eye = torch.eye(k, dtype=torch.bool, device=mask.device)
         pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
         evidence, distance = pair_geometry(
-            keypoints, mask, self.config.spectral_bands, self.config.distance_scale
+            keypoints,
+            mask,
+            self.config.spectral_bands,
+            self.config.distance_scale,
+            self.config.spectral_spacing,
         )
         e = self.embed(evidence / FEATURE_SCALE)
         excess = excess_of(distance, clamp=False)

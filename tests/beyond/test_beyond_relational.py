@@ -27,6 +27,7 @@ VARIANTS = {
         "aggregation": "gated",
         "triangle_neighbours": 3,
         "node_neighbours": 4,
+        "spectral_spacing": "log",
     },
 }
 
@@ -167,3 +168,14 @@ def test_far_keypoints_do_not_reach_a_pair_through_the_local_gathering(scene):
     assert (b - a).abs().max() > 1e-4  # the far keypoint's own pairs do change
     # the nearest-thirds of (i, j) may include `far` only if its excess is small: check it is not
     assert abs(float(b[i, j] - a[i, j])) < 1e-5
+
+
+def test_log_bands_resolve_the_lowest_frequencies():
+    from structure_learning.models.relational import band_edges
+
+    log, linear = band_edges(101, 8, "log"), band_edges(101, 8, "linear")
+    assert log[:3].tolist() == [1, 2, 3]  # 1 and 2 cycles per episode get bands of their own
+    assert linear[:2].tolist() == [0, 12]  # the first linear band holds the 12 lowest bins
+    assert (log[1:] >= log[:-1]).all() and int(log[-1]) < 101
+    with pytest.raises(ValueError, match="spectral_spacing"):
+        RelationalConfig(spectral_spacing="mel")
