@@ -160,16 +160,13 @@ def fill_missing(keypoints: np.ndarray, n_keypoints: np.ndarray) -> np.ndarray:
     """NaN inside the valid keypoints filled by linear interpolation over time (nearest value
     at the ends), for the models that need complete input; padding stays NaN."""
     kp = np.array(keypoints, copy=True)
-    t = np.arange(kp.shape[1])
     for n in range(len(kp)):
         k = int(n_keypoints[n])
         holes = np.isnan(kp[n, :, :k]).any(-1)  # [T, k]
-        for i in np.flatnonzero(holes.any(0)):
-            ok = ~holes[:, i]
-            if not ok.any():
-                raise ValueError(f"episode {n}: keypoint {i} is missing in every frame")
-            for c in range(2):
-                kp[n, ~ok, i, c] = np.interp(t[~ok], t[ok], kp[n, ok, i, c])
+        if holes.all(0).any():
+            i = int(np.flatnonzero(holes.all(0))[0])
+            raise ValueError(f"episode {n}: keypoint {i} is missing in every frame")
+        transforms.interpolate_gaps(kp[n, :, :k], holes)  # a view: fills kp in place
     return kp
 
 

@@ -115,12 +115,10 @@ def _list_names(names: list[str], idx: np.ndarray, most: int = 5) -> str:
 
 def _fill_missing(x: np.ndarray, missing: np.ndarray, names: list[str]) -> str:
     """Fill NaN in place by linear interpolation over time; returns the warning."""
-    t = np.arange(x.shape[0])
+    from structure_learning.transforms import interpolate_gaps
+
+    interpolate_gaps(x, missing)
     cols = np.flatnonzero(missing.any(axis=0))
-    for i in cols:  # one keypoint at a time: each has its own valid frames
-        ok = ~missing[:, i]
-        for c in range(2):
-            x[~ok, i, c] = np.interp(t[~ok], t[ok], x[ok, i, c])
     per = ", ".join(f"'{names[i]}': {int(missing[:, i].sum())}" for i in cols[:5])
     more = f" and {len(cols) - 5} more keypoints" if len(cols) > 5 else ""
     return (

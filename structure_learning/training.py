@@ -21,6 +21,7 @@ from hydra.utils import instantiate, to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
 from structure_learning import metrics as M
+from structure_learning.corruption import augment as augment_spec
 from structure_learning.corruption import corrupt_episodes, corruption
 from structure_learning.data import DataError, ObjectDataModule, PairDataModule
 from structure_learning.data.episodes import ALL, pair_counts
@@ -74,9 +75,10 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
         corrupt=_container(cfg.get("corrupt")),
         augment=_container(cfg.get("augment")),
     )
-    augmenting = any(
-        (cfg.get("augment") or {}).get(k) for k in ("noise", "missing", "similarity", "remove")
-    )
+    try:
+        augmenting = augment_spec(_container(cfg.get("augment"))).active
+    except ValueError as err:
+        raise DataError(str(err)) from None
     if augmenting and "keypoints" not in MODELS[name][0].inputs:
         raise DataError(
             f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "

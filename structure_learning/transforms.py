@@ -9,6 +9,7 @@ modified. Scales are relative to the scene, so one setting means the same on any
     drop_frames(kp, rate, rng)              whole frames removed (the sequence gets shorter)
     resample_frames(kp, n_frames)           another frame rate or length T, linear in time
     random_similarity(kp, rng, ...)         rotation, uniform scale and translation
+    interpolate_gaps(x, missing)            fill missing positions linearly in time, in place
 """
 
 from __future__ import annotations
@@ -94,3 +95,14 @@ def random_similarity(
     rot = scale * np.array([[c, -s], [s, c]])
     offset = rng.uniform(-shift, shift, size=2)
     return (keypoints @ rot.T + offset).astype(keypoints.dtype)
+
+
+def interpolate_gaps(x: np.ndarray, missing: np.ndarray) -> np.ndarray:
+    """Fill the positions `missing` [T, K] of x [T, K, 2] in place by linear interpolation over
+    time (the nearest value at the ends); each keypoint needs one frame that is not missing."""
+    t = np.arange(x.shape[0])
+    for i in np.flatnonzero(missing.any(axis=0)):  # one keypoint at a time: own valid frames
+        ok = ~missing[:, i]
+        for c in range(2):
+            x[~ok, i, c] = np.interp(t[~ok], t[ok], x[ok, i, c])
+    return x
