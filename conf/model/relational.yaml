@@ -11,6 +11,9 @@ net:
   triangle_neighbours: 6  # third keypoints per pair in the triangle layers (0 = all)
   node_neighbours: 5      # partners each keypoint gathers messages from, nearest first (0 = all)
   spectral_spacing: log   # widths of the spectral bands: log (lowest bins resolved) | linear
+  # lags (fractions of T) of the linear-prediction residuals of each pair's length: about 0
+  # where one harmonic drives it (a slide), large where several joints mix; [] = none
+  prediction_lags: [0.03125, 0.0625, 0.125]
   dropout: 0.0
 batch_size: 32         # episodes
 eval_batch_size: 64

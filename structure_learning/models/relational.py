@@ -60,8 +60,16 @@ class RelationalConfig:
     node_neighbours: int = 0
     # widths of the spectral bands: "linear" (equal) or "log" (the lowest bins resolved)
     spectral_spacing: str = "linear"
+    # lags, as fractions of the clip length T, of the linear-prediction residuals of the
+    # length d_ij(t) (see `prediction_residual`); () = none, as in the first version
+    prediction_lags: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        self.prediction_lags = tuple(float(x) for x in self.prediction_lags)
+        if any(not 0.0 < x < 0.5 for x in self.prediction_lags):
+            raise ValueError(
+                f"prediction_lags are fractions of T in (0, 0.5), not {list(self.prediction_lags)}"
+            )
         if self.spectral_spacing not in ("linear", "log"):
             raise ValueError(
                 f"spectral_spacing must be linear or log, not {self.spectral_spacing!r}"
@@ -87,14 +95,15 @@ def pair_evidence(
     bands: int = 8,
     distance_scale: str = "local",
     spacing: str = "linear",
+    lags: tuple[float, ...] = (),
 ) -> torch.Tensor:
     """Invariant features of every keypoint pair.
 
     keypoints: [B, K, T, 2], NaN where a keypoint is missing in a frame (any units)
     mask:      [B, K] bool, True for real keypoints
-    returns    [B, K, K, 8 + bands]
+    returns    [B, K, K, 8 + bands + len(lags)]
     """
-    return pair_geometry(keypoints, mask, bands, distance_scale, spacing)[0]
+    return pair_geometry(keypoints, mask, bands, distance_scale, spacing, lags)[0]
 
 
 def pair_geometry(
@@ -103,8 +112,9 @@ def pair_geometry(
     bands: int = 8,
     distance_scale: str = "local",
     spacing: str = "linear",
+    lags: tuple[float, ...] = (),
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(pair_evidence [B, K, K, 8 + bands], mean distance of every pair [B, K, K]).
+    """(pair_evidence [B, K, K, 8 + bands + len(lags)], mean distance of every pair [B, K, K]).
 
     Each unordered pair is computed once. The scene is centred and scaled in float64 and the
     pair differences x_i - x_j taken in float64, so the relative precision of a distance does
@@ -123,7 +133,8 @@ def pair_geometry(
     x = x / scale.clamp(min=EPS).sqrt()[:, None, None, None]
 
     iu, ju = torch.triu_indices(k, k, offset=1, device=keypoints.device)
-    diff = (x[:, iu] - x[:, ju]).float()  # [B, P, T, 2], P = K (K - 1) / 2
+    diff64 = x[:, iu] - x[:, ju]  # [B, P, T, 2], P = K (K - 1) / 2
+    diff = diff64.float()
     w = w.float()
     pw = w[:, iu] * w[:, ju]  # [B, P, T] both keypoints seen
     d = (diff.pow(2).sum(-1) + EPS**2).sqrt()  # [B, P, T]
@@ -183,8 +194,40 @@ def pair_geometry(
         ],
         -1,
     )
-    features = torch.cat([stats, (spectrum + 1e-8).log()], -1)  # [B, P, F]
+    parts = [stats, (spectrum + 1e-8).log()]
+    if lags:
+        d64 = (diff64.pow(2).sum(-1) + EPS**2).sqrt()
+        residual = [prediction_residual(d64, pw.double(), lag) for lag in lags]
+        parts.append((torch.stack(residual, -1).float() + 1e-6).log())
+    features = torch.cat(parts, -1)  # [B, P, F]
     return _symmetric(features, k, iu, ju).to(out_dtype), full_d
+
+
+def prediction_residual(y: torch.Tensor, w: torch.Tensor, lag: float) -> torch.Tensor:
+    """Share of the variance of y(t + h) + y(t - h) that the best linear recurrence
+    a y(t) + b leaves unexplained, h = max(1, round(lag T)): [...] from y and weights w [..., T].
+
+    The recurrence holds exactly for a constant and for one harmonic of any frequency and phase
+    (a = 2 cos(omega h)), so it is about 0 for a link whose length is driven by one slide and
+    large for a pair whose distance mixes several joints. Frames count where all three of
+    t - h, t, t + h are seen; with fewer than three such frames (or no variance) it is 1."""
+    t = y.shape[-1]
+    h = max(1, int(round(lag * t)))
+    if t <= 2 * h:
+        return torch.ones_like(y[..., 0])
+    ww = w[..., 2 * h :] * w[..., h:-h] * w[..., : -2 * h]
+    z = y[..., 2 * h :] + y[..., : -2 * h]
+    m = y[..., h:-h]
+    n = ww.sum(-1)
+    zc = z - _masked_mean(z, ww)[..., None]
+    mc = m - _masked_mean(m, ww)[..., None]
+    czz = (ww * zc * zc).sum(-1)
+    cmm = (ww * mc * mc).sum(-1)
+    cmz = (ww * mc * zc).sum(-1)
+    residual = (czz - cmz**2 / cmm.clamp(min=1e-300)).clamp(min=0.0)
+    share = residual / czz.clamp(min=1e-300)
+    ok = (n >= 3) & (czz > 1e-24 * n.clamp(min=1.0))
+    return torch.where(ok, share.clamp(max=1.0), torch.ones_like(share))
 
 
 def band_edges(n_bins: int, bands: int, spacing: str = "linear") -> torch.Tensor:
@@ -345,7 +388,8 @@ class Relational(nn.Module):
         super().__init__()
         self.config = config
         h = config.hidden
-        self.embed = _mlp(8 + config.spectral_bands, h, h, config.dropout)
+        inputs = 8 + config.spectral_bands + len(config.prediction_lags)
+        self.embed = _mlp(inputs, h, h, config.dropout)
         self.layers = nn.ModuleList(
             MessageLayer(h, config.dropout, config.aggregation)
             for _ in range(config.message_layers)
@@ -367,6 +411,7 @@ class Relational(nn.Module):
             self.config.spectral_bands,
             self.config.distance_scale,
             self.config.spectral_spacing,
+            self.config.prediction_lags,
         )
         e = self.embed(evidence / FEATURE_SCALE)
         excess = excess_of(distance, clamp=False)

@@ -28,6 +28,7 @@ VARIANTS = {
         "triangle_neighbours": 3,
         "node_neighbours": 4,
         "spectral_spacing": "log",
+        "prediction_lags": (1 / 32, 1 / 16, 1 / 8),
     },
 }
 
@@ -179,3 +180,40 @@ def test_log_bands_resolve_the_lowest_frequencies():
     assert (log[1:] >= log[:-1]).all() and int(log[-1]) < 101
     with pytest.raises(ValueError, match="spectral_spacing"):
         RelationalConfig(spectral_spacing="mel")
+
+
+def test_prediction_residual_is_zero_for_one_harmonic_and_not_for_two():
+    from structure_learning.models.relational import prediction_residual
+
+    t = torch.arange(200, dtype=torch.float64) / 199
+    w = torch.ones(200, dtype=torch.float64)
+    # one harmonic of any frequency and phase (a slide's length), and a mix of two (a pair
+    # whose distance follows two joints)
+    one = [1 + 0.1 * torch.sin(2 * np.pi * f * t + p) for f, p in ((1.0, 0.0), (1.73, 2.0))]
+    two = 1 + 0.1 * torch.sin(2 * np.pi * 0.8 * t) + 0.07 * torch.sin(2 * np.pi * 1.9 * t + 1)
+    y = torch.stack([*one, two])
+    for lag in (1 / 32, 1 / 16, 1 / 8):
+        r = prediction_residual(y, w.expand_as(y), lag)
+        assert (r[:2] < 1e-9).all() and r[2] > 1e-4
+    # frames left out (weight 0, whatever their value) do not enter the fit
+    holes = w.clone()
+    holes[50:70] = 0
+    spoiled = y.clone()
+    spoiled[:, 50:70] = 7.0
+    r = prediction_residual(spoiled, holes.expand_as(y), 1 / 16)
+    assert (r[:2] < 1e-9).all() and r[2] > 1e-4
+    # a constant has no variance to explain, and a clip too short for the lag has no triple
+    flat = torch.ones(1, 200, dtype=torch.float64)
+    assert prediction_residual(flat, torch.ones_like(flat), 1 / 16).item() == 1.0
+    assert prediction_residual(y[:, :3], w[:3].expand(3, 3), 0.4).eq(1.0).all()
+
+
+def test_prediction_lags_add_evidence_and_are_checked(scene):
+    kp = torch.tensor(scene[0], dtype=torch.float32).permute(1, 0, 2)[None]
+    mask = torch.ones(1, kp.shape[1], dtype=torch.bool)
+    base = pair_evidence(kp, mask)
+    more = pair_evidence(kp, mask, lags=(1 / 16, 1 / 8))
+    assert more.shape[-1] == base.shape[-1] + 2 and torch.isfinite(more).all()
+    torch.testing.assert_close(more[..., : base.shape[-1]], base)
+    with pytest.raises(ValueError, match="prediction_lags"):
+        RelationalConfig(prediction_lags=(0.6,))
