@@ -38,6 +38,7 @@ augment:
   missing: 0.0      # per episode, missing rate uniform in [0, missing]
   similarity: false
   remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
+  merge: 0.0        # probability that the next scene of the batch is set down beside one
 
 # per-keypoint input signals (structure_learning.features.FeatureConfig)
 features:

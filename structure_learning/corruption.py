@@ -71,18 +71,23 @@ class Augment:
     # per episode, each keypoint removed from the scene with this probability (its pairs leave
     # the loss; at least 3 keypoints stay): the same structure seen in varied company
     remove: float = 0.0
+    # per episode, the probability that the next scene of the batch is set down beside it
+    # (turned at random, discs apart): several objects in one scene, none linked to another
+    merge: float = 0.0
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
         if not self.noise >= 0:
             raise ValueError(f"augment.noise must be >= 0, got {self.noise}")
+        if not 0 <= self.merge <= 1:
+            raise ValueError(f"augment.merge must be in [0, 1], got {self.merge}")
         for name in ("missing", "remove"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"augment.{name} must be in [0, 1), got {getattr(self, name)}")
 
     @property
     def active(self) -> bool:
-        return bool(self.noise or self.missing or self.similarity or self.remove)
+        return bool(self.noise or self.missing or self.similarity or self.remove or self.merge)
 
 
 def _from(cls, cfg, **extra):
@@ -207,6 +212,44 @@ def augment_batch(
         mask = mask & ~gone
         x = torch.where(mask[:, :, None, None], x, torch.nan)
     return x, mask
+
+
+def merge_scenes(
+    keypoints: torch.Tensor,
+    mask: torch.Tensor,
+    adjacency: torch.Tensor,
+    rate: float,
+    generator: torch.Generator,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Scenes with a second object: keypoints [B, K, T, 2] (NaN where missing), mask [B, K],
+    adjacency [B, K, K] -> the same with 2K keypoints. With probability `rate` scene b gets the
+    keypoints of scene b + 1 (mod B) beside it, turned by a random angle about its centre and
+    moved so that the discs holding the two scenes over the whole clip lie apart (a gap of 0 to
+    half their radii); no pair across the two is linked. The other scenes get K padded slots."""
+    b, k = mask.shape
+    chosen = (torch.rand(b, generator=generator) < rate) & (b > 1)
+    partner = torch.roll(torch.arange(b), -1)
+    seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
+    x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
+    count = seen.sum((1, 2)).clamp(min=1)[:, None]
+    centre = x.sum((1, 2)) / count  # [B, 2]
+    reach = torch.where(seen, (x - centre[:, None, None]).norm(dim=-1), 0.0).amax((1, 2))
+    angle = torch.rand(b, generator=generator) * 2 * torch.pi
+    heading = torch.rand(b, generator=generator) * 2 * torch.pi
+    gap = torch.rand(b, generator=generator) * 0.5
+    c, s = torch.cos(angle), torch.sin(angle)
+    rot = torch.stack([torch.stack([c, -s], -1), torch.stack([s, c], -1)], -2).to(x.dtype)
+    other = keypoints[partner] - centre[partner][:, None, None]
+    other = torch.einsum("bktj,bij->bkti", other, rot)
+    apart = (reach + reach[partner]) * (1.0 + gap)
+    place = centre + apart[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], -1)
+    other = other + place.to(x.dtype)[:, None, None]
+    joined = mask[partner] & chosen[:, None]
+    other = torch.where(joined[:, :, None, None], other, torch.full_like(other, torch.nan))
+    adj = adjacency.new_zeros(b, 2 * k, 2 * k)
+    adj[:, :k, :k] = adjacency
+    adj[:, k:, k:] = adjacency[partner] * joined[:, :, None] * joined[:, None, :]
+    return torch.cat([keypoints, other], 1), torch.cat([mask, joined], 1), adj
 
 
 def corrupt_episodes(episodes, parts: dict[str, np.ndarray], spec: Corruption):

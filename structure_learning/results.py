@@ -15,7 +15,15 @@ from omegaconf import DictConfig, OmegaConf
 #: top-level config keys that do not change what a run computes (or only its seed)
 CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume")
 INACTIVE_UNLESS_SET = ("corrupt", "augment")
-DATA_OPTION_KEYS = ("noise", "missing", "drop_frames", "n_frames", "similarity", "remove")
+DATA_OPTION_KEYS = (
+    "noise",
+    "missing",
+    "drop_frames",
+    "n_frames",
+    "similarity",
+    "remove",
+    "merge",
+)
 
 
 def config_id(cfg: DictConfig) -> str:

@@ -15,6 +15,7 @@ from torch.utils.data import DataLoader, Dataset
 from arms.schema import SPLIT_PARTS, Episodes
 from structure_learning.corruption import (
     augment_batch,
+    merge_scenes,
     corrupt_episodes,
     corruption,
     episode_link_scale,
@@ -96,16 +97,21 @@ class ObjectBatches(Dataset):
     def __getitem__(self, idx: list[int]) -> dict[str, torch.Tensor]:
         ep = self.episodes[torch.as_tensor(idx)]
         keypoints, mask = self.t.keypoints[ep], self.t.valid[ep]
+        adjacency = self.t.adjacency[ep].float()
         if self.augment is not None:
             keypoints, mask = augment_batch(
                 keypoints, mask, self.scale[ep], self.augment, self.generator
             )
+            if self.augment.merge:  # keypoints, mask, adjacency get 2K slots (xy etc. do not)
+                keypoints, mask, adjacency = merge_scenes(
+                    keypoints, mask, adjacency, self.augment.merge, self.generator
+                )
         return {
             "xy": self.t.xy[ep],
             "jerk": self.t.jerk[ep],
             "psd": self.t.psd[ep],
             "mask": mask,
-            "adjacency": self.t.adjacency[ep].float(),
+            "adjacency": adjacency,
             "episode": ep,
             "keypoints": keypoints,
         }

@@ -19,6 +19,7 @@ from structure_learning.corruption import (
     corruption,
     episode_link_scale,
     fill_missing,
+    merge_scenes,
 )
 from structure_learning.data import DataError, ObjectDataModule, PairDataModule
 from structure_learning.synthetic import synthetic_episodes, write_synthetic_datasets
@@ -237,3 +238,39 @@ def test_augment_remove_takes_keypoints_out_of_the_scene_and_the_loss():
     assert torch.isnan(out[~kept]).all() and torch.equal(out[kept], kp[kept])
     with pytest.raises(ValueError, match="augment.remove must be in"):
         Augment(remove=1.0)
+
+
+def test_augment_merge_sets_a_second_scene_down_beside_the_first(episodes):
+    ep = episodes
+    b = 6
+    n = torch.as_tensor(ep["n_keypoints"][:b].astype(np.int64))
+    kp = torch.as_tensor(ep["keypoints"][:b]).permute(0, 2, 1, 3).double()  # [B, K, T, 2]
+    k = kp.shape[1]
+    mask = torch.arange(k)[None] < n[:, None]
+    kp = torch.where(mask[:, :, None, None], kp, torch.nan)
+    kp[0, 0, 3] = torch.nan  # a missing frame stays missing
+    adj = torch.as_tensor(ep["adjacency"][:b]).double()
+    g = torch.Generator().manual_seed(0)
+    out, joined, a = merge_scenes(kp, mask, adj, 1.0, g)
+    assert out.shape == (b, 2 * k, kp.shape[2], 2) and a.shape == (b, 2 * k, 2 * k)
+    partner = (torch.arange(b) + 1) % b
+    assert torch.equal(joined[:, :k], mask) and torch.equal(joined[:, k:], mask[partner])
+    assert torch.equal(out[:, :k].nan_to_num(), kp.nan_to_num())  # the first scene unchanged
+    assert torch.isnan(out[b - 1, k, 3]).all()  # scene 0's missing frame, now in scene b - 1
+    # the second scene moved rigidly: its own distances and links kept; none across the two
+    d = lambda x: (x[:, :, None] - x[:, None]).norm(dim=-1)  # noqa: E731
+    for i in range(b):
+        m, m2 = mask[i], mask[partner[i]]
+        moved = d(out[i, k:][m2].transpose(0, 1))
+        before = d(kp[partner[i]][m2].transpose(0, 1))
+        torch.testing.assert_close(moved, before, equal_nan=True)
+        assert torch.equal(a[i, k:, k:][m2][:, m2], adj[partner[i]][m2][:, m2])
+        assert not a[i, :k, k:].any() and not a[i, k:, :k].any()
+        cross = (out[i, :k][m][:, None] - out[i, k:][m2][None]).norm(dim=-1)
+        assert cross.nan_to_num(nan=1e9).min() > 0.0  # the discs lie apart
+    same = merge_scenes(kp, mask, adj, 1.0, torch.Generator().manual_seed(0))
+    assert torch.equal(same[0].nan_to_num(), out.nan_to_num())  # one seed, one batch
+    none = merge_scenes(kp, mask, adj, 0.0, g)
+    assert not none[1][:, k:].any() and not none[2][:, k:].any()
+    with pytest.raises(ValueError, match="augment.merge must be in"):
+        Augment(merge=1.5)
