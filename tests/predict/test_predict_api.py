@@ -84,3 +84,13 @@ def test_short_clips_are_read_as_they_are_by_the_default_model():
     x = chain(4, t=40, seed=1)
     r = infer_structure(x)
     np.testing.assert_array_equal(r.adjacency, chain_adjacency(4))
+
+
+def test_the_default_model_keeps_two_objects_of_one_scene_apart():
+    # two chains side by side: a model trained on single arms only (without augment.merge)
+    # links keypoints of different chains here; the shipped one finds both chains exactly
+    truth = np.zeros((9, 9), np.uint8)
+    truth[:4, :4], truth[4:, 4:] = chain_adjacency(3), chain_adjacency(4)
+    for s in range(4):
+        scene = np.concatenate([chain(3, seed=s), chain(4, seed=s + 20, base=(6.0, 0.0))], 1)
+        np.testing.assert_array_equal(infer_structure(scene).adjacency, truth)
