@@ -7,15 +7,18 @@ multi-arm scenes) through the network in inference mode, for the current configu
 (conf/model/relational.yaml: each keypoint gathers from its 5 nearest partners, triangles over
 the 6 nearest third keypoints: cost ~K^2) and the first version (the dataclass defaults: every
 partner and every third keypoint: cost ~K^3), both randomly initialised (the timing does not
-depend on the weights). Timing is CPU seconds of the process on one torch thread (steady on a
+depend on the weights), and between them the current one without its linear-prediction
+residuals (`no_resid`, prediction_lags=[]: what those features cost). Timing is CPU seconds of the process on one torch thread (steady on a
 machine shared with other work), the fastest of a few runs. Prints a table, the growth exponent
-of each (least squares on log t = a + b log K), and the last two lines `speedup_k44=` (first
-version's time over the current one's at K = 44) and `exponent=` (the current one's).
+of each (least squares on log t = a + b log K), `resid_cost_k44=` (current over `no_resid` at
+K = 44) and the last two lines `speedup_k44=` (first version's time over the current one's at
+K = 44) and `exponent=` (the current one's).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -66,7 +69,12 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     current = RelationalConfig(**OmegaConf.to_container(OmegaConf.load(CONF).net))
     first = RelationalConfig(hidden=current.hidden, message_layers=current.message_layers)
-    nets = {"current": Relational(current).eval(), "first": Relational(first).eval()}
+    no_resid = dataclasses.replace(current, prediction_lags=())
+    nets = {
+        "current": Relational(current).eval(),
+        "no_resid": Relational(no_resid).eval(),
+        "first": Relational(first).eval(),
+    }
     times: dict[str, list[float]] = {name: [] for name in nets}
     print(f"{'K':>5} " + " ".join(f"{name:>10}" for name in nets) + "   (CPU s, one scene)")
     for k in args.ks:
@@ -79,6 +87,7 @@ def main() -> None:
     print("exponents: " + ", ".join(f"{n} {s:.2f}" for n, s in slopes.items()))
     if 44 in args.ks:
         i = args.ks.index(44)
+        print(f"resid_cost_k44={times['current'][i] / times['no_resid'][i]:.2f}")
         print(f"speedup_k44={times['first'][i] / times['current'][i]:.1f}")
     print(f"exponent={slopes['current']:.2f}")
 
