@@ -58,8 +58,10 @@ sweep: install ## the thesis tables 5.1-5.3 as Hydra multirun sweeps (SEEDS="ran
 report: install ## tables and figures from finished runs into reports/
 	$(PY) -m structure_learning.report $(or $(RUNS),multirun outputs) --out reports
 
-robustness: install ## F1 of finished runs (RUNS="dir ...") against keypoint noise
+robustness: install ## F1 of finished runs (RUNS="dir ...") against noise, missing keypoints, T
 	$(PY) -m structure_learning.evaluate noise $(RUNS) --out reports/robustness
+	$(PY) -m structure_learning.evaluate missing $(RUNS) --out reports/missing
+	$(PY) -m structure_learning.evaluate frames $(RUNS) --out reports/frames
 
 size: install ## F1 of finished runs (RUNS="dir ...") on longer arms and more arms, by K
 	$(PY) -m structure_learning.evaluate size $(RUNS) --out reports/size \

@@ -1,6 +1,8 @@
 """Score finished training runs under new conditions: noisy keypoints, or other dataset files.
 
     python -m structure_learning.evaluate noise RUN_DIR... --sigmas 0 0.005 0.01 0.02 0.05
+    python -m structure_learning.evaluate missing RUN_DIR... --rates 0 0.1 0.2 0.4
+    python -m structure_learning.evaluate frames RUN_DIR... --lengths 200 100 50 25
     python -m structure_learning.evaluate size RUN_DIR... --data data/scaling.h5 data/multi3_fixed.h5
 
 Each RUN_DIR is a run of `train.py` (its config.yaml, metrics.json and, for trained models,
@@ -8,10 +10,13 @@ checkpoints/best.ckpt). Every (run, setting) is one `train.py checkpoint=<best.c
 written as a run directory of its own under <--out>/runs/ (skipped when its metrics.json exists,
 so an interrupted evaluation loses no finished work). `noise` corrupts the test part with Gaussian
 noise of sigma = a fraction of the mean link length (`corrupt.noise`; the physics baselines keep
-the cv threshold they fitted on clean data); `size` scores every episode of other files
+the cv threshold they fitted on clean data), `missing` takes each keypoint out of a frame with
+the given probability (`corrupt.missing`: NaN, interpolated in time for the feature models),
+`frames` resamples every test clip to T frames (`corrupt.n_frames`: the same motion seen at
+another frame rate); `size` scores every episode of other files
 (`data.split=all`), e.g. longer arms and scenes with more arms. The summary (mean and sample std
 of F1 over the seeds of each source cell) goes to --out as evaluate.json, evaluate.md and a
-figure: F1 against sigma, or F1 against the number of keypoints K.
+figure: F1 against the setting, or F1 against the number of keypoints K.
 """
 
 from __future__ import annotations
@@ -29,6 +34,12 @@ from structure_learning.data import DataError
 from structure_learning.report_runs import RunError, Stat, load_run
 
 PHYSICS = ("rigidity", "rigidity_tree")
+#: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means)
+CORRUPTIONS = {
+    "noise": ("noise", float, "noise sigma (fraction of the mean link length)"),
+    "missing": ("missing", float, "probability that a keypoint is missing in a frame"),
+    "frames": ("n_frames", int, "frames per test clip, T (resampled)"),
+}
 
 
 class EvaluateError(ValueError):
@@ -72,8 +83,12 @@ def _setting_cfg(
         if not best.is_file():
             raise EvaluateError(f"{run_dir} has no checkpoints/best.ckpt")
         cfg.checkpoint = str(best.resolve())
-    if kind == "noise":
-        cfg.corrupt.noise = float(value)
+    if kind in CORRUPTIONS:
+        key, cast, _ = CORRUPTIONS[kind]
+        cfg.corrupt[key] = cast(value)
+        if kind == "frames" and not _reads_features(str(cfg.model.name)):
+            # the DataModule still computes the features: keep its Welch segment within T
+            cfg.features.nperseg = min(int(cfg.features.nperseg), int(value))
     else:
         path = Path(value).resolve()
         if not path.is_file():
@@ -85,8 +100,18 @@ def _setting_cfg(
     return cfg
 
 
+def _reads_features(model: str) -> bool:
+    """Whether `model` reads the per-keypoint features (a trained model's input size then
+    depends on them); the physics baselines and `relational` read positions only."""
+    from structure_learning.models import MODEL_INPUTS
+
+    return not set(MODEL_INPUTS.get(model, ("keypoints",))) <= {"keypoints", "mask"}
+
+
 def _setting_name(kind: str, value) -> str:
-    return f"noise={float(value):g}" if kind == "noise" else f"data={Path(value).stem}"
+    if kind in CORRUPTIONS:
+        return f"{kind}={float(value):g}"
+    return f"data={Path(value).stem}"
 
 
 def evaluate_runs(
@@ -111,7 +136,7 @@ def evaluate_runs(
     if not sources:
         raise EvaluateError("no run directories given")
     jobs = [(d, metrics, cfg, False) for d, metrics, cfg in sources]
-    if refit_physics and kind == "noise":
+    if refit_physics and kind in CORRUPTIONS:
         jobs += [(d, m, c, True) for d, m, c in sources if m["model"] in PHYSICS]
     results = []
     for d, metrics, cfg, refit in jobs:
@@ -203,7 +228,7 @@ def _label(row: dict) -> str:
 def write_summary(summary: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     settings = summary["settings"]
-    what = "noise sigma (fraction of the mean link length)" if summary["kind"] == "noise" else ""
+    what = CORRUPTIONS[summary["kind"]][2] if summary["kind"] in CORRUPTIONS else ""
     md = [
         f"Test F1 % (mean ± sample std over seeds) of each trained cell; columns: "
         f"{what or 'the evaluation file (every episode)'}. `{summary.get('command', '')}`",
@@ -238,10 +263,17 @@ def _figure(summary: dict, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for row in summary["rows"]:
-        if summary["kind"] == "noise":
-            xs = [100 * float(s.split("=")[1]) for s in summary["settings"]]
+        if summary["kind"] in CORRUPTIONS:
+            percent = summary["kind"] != "frames"
+            xs = [(100 if percent else 1) * float(s.split("=")[1]) for s in summary["settings"]]
             stats = [row["f1"][s] for s in summary["settings"]]
-            ax.set_xlabel("noise sigma, % of the mean link length")
+            ax.set_xlabel(
+                {
+                    "noise": "noise sigma, % of the mean link length",
+                    "missing": "missing keypoints, % of (keypoint, frame)",
+                    "frames": "frames per clip, T",
+                }[summary["kind"]]
+            )
         else:
             items = sorted(row["f1_by_n_keypoints"].items(), key=lambda kv: int(kv[0]))
             xs = [int(k) for k, _ in items]
@@ -268,23 +300,40 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m structure_learning.evaluate", description=__doc__.split("\n\n")[0]
     )
     sub = parser.add_subparsers(dest="kind", required=True)
+    refit_help = (
+        "also score rigidity baselines with a threshold refitted on the corrupted train part"
+    )
     noise = sub.add_parser("noise", help="F1 against Gaussian keypoint noise on the test part")
     noise.add_argument("runs", nargs="+", help="train.py run directories")
     noise.add_argument("--sigmas", nargs="+", type=float, default=[0, 0.005, 0.01, 0.02, 0.05])
     noise.add_argument("--out", default="reports/robustness")
-    noise.add_argument(
-        "--refit-physics",
-        action="store_true",
-        help="also score rigidity baselines with a threshold refitted on the noisy train part",
-    )
+    noise.add_argument("--refit-physics", action="store_true", help=refit_help)
+    missing = sub.add_parser("missing", help="F1 against keypoints missing in some frames")
+    missing.add_argument("runs", nargs="+", help="train.py run directories")
+    missing.add_argument("--rates", nargs="+", type=float, default=[0, 0.1, 0.2, 0.4])
+    missing.add_argument("--out", default="reports/missing")
+    missing.add_argument("--refit-physics", action="store_true", help=refit_help)
+    frames = sub.add_parser("frames", help="F1 against the number of frames of a test clip")
+    frames.add_argument("runs", nargs="+", help="train.py run directories")
+    frames.add_argument("--lengths", nargs="+", type=int, default=[200, 100, 50, 25])
+    frames.add_argument("--out", default="reports/frames")
     size = sub.add_parser("size", help="F1 on every episode of other dataset files, against K")
     size.add_argument("runs", nargs="+", help="train.py run directories")
     size.add_argument("--data", nargs="+", required=True, help="dataset files (.h5)")
     size.add_argument("--out", default="reports/size")
     args = parser.parse_args(argv)
-    values = args.sigmas if args.kind == "noise" else args.data
+    values = {
+        "noise": getattr(args, "sigmas", None),
+        "missing": getattr(args, "rates", None),
+        "frames": getattr(args, "lengths", None),
+        "size": getattr(args, "data", None),
+    }[args.kind]
     if args.kind == "noise" and any(s < 0 for s in values):
         parser.exit(2, "error: noise sigmas must be >= 0\n")
+    if args.kind == "missing" and any(not 0 <= r < 1 for r in values):
+        parser.exit(2, "error: missing rates must be in [0, 1)\n")
+    if args.kind == "frames" and any(t < 16 for t in values):
+        parser.exit(2, "error: frame counts must be >= 16\n")
     try:
         evaluate_runs(
             args.runs,

@@ -94,12 +94,47 @@ def test_size_scores_every_episode_of_other_files_by_k(runs, tmp_path):
     assert run["data"] == "multi_fixed" and run["test"]["n_pairs"] == int((n * (n - 1) // 2).sum())
 
 
+def test_missing_and_frames_corrupt_the_test_part_as_asked(runs, tmp_path):
+    root, data, out = runs
+    assert main(["missing", str(out["relational"]), str(out["rigidity"]),
+                 "--rates", "0", "0.3", "--out", str(tmp_path / "m")]) == 0  # fmt: skip
+    summary = json.loads((tmp_path / "m" / "evaluate.json").read_text())
+    assert summary["settings"] == ["missing=0", "missing=0.3"]
+    clean = json.loads((out["relational"] / "metrics.json").read_text())
+    rows = {r["model"]: r for r in summary["rows"]}
+    assert rows["relational"]["f1"]["missing=0"]["mean"] == pytest.approx(clean["test"]["f1"])
+    lost = json.loads(
+        (tmp_path / "m" / "runs" / "relational" / "missing=0.3" / "metrics.json").read_text()
+    )
+    assert lost["corrupt"] == "missing 0.3 on test"
+    assert "probability that a keypoint is missing" in (tmp_path / "m" / "evaluate.md").read_text()
+    assert main(["frames", str(out["relational"]), "--lengths", "30",
+                 "--out", str(tmp_path / "f")]) == 0  # fmt: skip
+    short = json.loads(
+        (tmp_path / "f" / "runs" / "relational" / "frames=30" / "metrics.json").read_text()
+    )
+    assert short["corrupt"] == "n_frames 30 on test"
+    assert short["test"]["n_pairs"] == clean["test"]["n_pairs"]
+    # a model of positions only is scored on clips shorter than the features' Welch segment
+    from structure_learning.evaluate import _setting_cfg, _source
+
+    metrics, cfg = _source(out["relational"])
+    cfg.features.nperseg = 58
+    c = _setting_cfg(cfg, metrics, out["relational"], tmp_path / "x", "frames", 25)
+    assert c.corrupt.n_frames == 25 and c.features.nperseg == 25
+    cfg.model.name = "transformer"  # reads the features: its input stays as it was trained
+    c = _setting_cfg(cfg, metrics, out["relational"], tmp_path / "x", "frames", 25)
+    assert c.features.nperseg == 58
+
+
 def test_bad_input_is_one_line_and_exit_2(runs, tmp_path, capsys):
     root, data, out = runs
     for argv, message in [
         (["noise", str(tmp_path)], "has no config.yaml"),
         (["size", str(out["relational"]), "--data", str(tmp_path / "none.h5")], "does not exist"),
         (["noise", str(out["rigidity"]), "--sigmas", "-1"], "must be >= 0"),
+        (["missing", str(out["rigidity"]), "--rates", "1"], "must be in [0, 1)"),
+        (["frames", str(out["rigidity"]), "--lengths", "8"], "must be >= 16"),
     ]:
         with pytest.raises(SystemExit) as exc:
             main([*argv, "--out", str(tmp_path / "o")])
