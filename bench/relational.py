@@ -8,8 +8,9 @@ multi-arm scenes) through the network in inference mode, for the current configu
 the 6 nearest third keypoints: cost ~K^2) and the first version (the dataclass defaults: every
 partner and every third keypoint: cost ~K^3), both randomly initialised (the timing does not
 depend on the weights), and between them the current one without its linear-prediction
-residuals (`no_resid`, prediction_lags=[]: what those features cost). Timing is CPU seconds of the process on one torch thread (steady on a
-machine shared with other work), the fastest of a few runs. Prints a table, the growth exponent
+residuals (`no_resid`, prediction_lags=[]: what those features cost). Timing is CPU seconds of
+the process on one torch thread (steady on a machine shared with other work), the fastest of a
+few runs. Prints a table, the growth exponent
 of each (least squares on log t = a + b log K), `resid_cost_k44=` (current over `no_resid` at
 K = 44) and the last two lines `speedup_k44=` (first version's time over the current one's at
 K = 44) and `exponent=` (the current one's).

@@ -190,10 +190,8 @@ def augment_batch(
     if spec.similarity:
         angle = torch.rand(b, generator=generator) * 2 * torch.pi
         scale = torch.exp(torch.empty(b).uniform_(np.log(0.5), np.log(2.0), generator=generator))
-        c, s = torch.cos(angle) * scale, torch.sin(angle) * scale
-        rot = torch.stack([torch.stack([c, -s], -1), torch.stack([s, c], -1)], -2)  # [B, 2, 2]
         shift = torch.empty(b, 1, 1, 2).uniform_(-1.0, 1.0, generator=generator)
-        x = torch.einsum("bktj,bij->bkti", x, rot.to(x.dtype)) + shift.to(x.dtype)
+        x = _turn(x, angle, scale) + shift.to(x.dtype)
         link_scale = link_scale * scale
     if spec.noise:
         sigma = torch.rand(b, generator=generator) * spec.noise * link_scale
@@ -212,6 +210,13 @@ def augment_batch(
         mask = mask & ~gone
         x = torch.where(mask[:, :, None, None], x, torch.nan)
     return x, mask
+
+
+def _turn(x: torch.Tensor, angle: torch.Tensor, scale: torch.Tensor | float = 1.0):
+    """Positions x [B, K, T, 2] of each scene b turned by angle[b] and scaled by scale[b]."""
+    c, s = torch.cos(angle) * scale, torch.sin(angle) * scale
+    rot = torch.stack([torch.stack([c, -s], -1), torch.stack([s, c], -1)], -2)  # [B, 2, 2]
+    return torch.einsum("bktj,bij->bkti", x, rot.to(x.dtype))
 
 
 def merge_scenes(
@@ -237,10 +242,7 @@ def merge_scenes(
     angle = torch.rand(b, generator=generator) * 2 * torch.pi
     heading = torch.rand(b, generator=generator) * 2 * torch.pi
     gap = torch.rand(b, generator=generator) * 0.5
-    c, s = torch.cos(angle), torch.sin(angle)
-    rot = torch.stack([torch.stack([c, -s], -1), torch.stack([s, c], -1)], -2).to(x.dtype)
-    other = keypoints[partner] - centre[partner][:, None, None]
-    other = torch.einsum("bktj,bij->bkti", other, rot)
+    other = _turn(keypoints[partner] - centre[partner][:, None, None], angle)
     apart = (reach + reach[partner]) * (1.0 + gap)
     place = centre + apart[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], -1)
     other = other + place.to(x.dtype)[:, None, None]

@@ -34,12 +34,21 @@ from structure_learning.data import DataError
 from structure_learning.report_runs import RunError, Stat, load_run
 
 PHYSICS = ("rigidity", "rigidity_tree")
-#: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means)
+#: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means,
+#: the figure's x axis, the factor from a setting to that axis)
 CORRUPTIONS = {
-    "noise": ("noise", float, "noise sigma (fraction of the mean link length)"),
-    "missing": ("missing", float, "probability that a keypoint is missing in a frame"),
-    "frames": ("n_frames", int, "frames per test clip, T (resampled)"),
-}
+    "noise": (
+        "noise", float, "noise sigma (fraction of the mean link length)",
+        "noise sigma, % of the mean link length", 100,
+    ),
+    "missing": (
+        "missing", float, "probability that a keypoint is missing in a frame",
+        "missing keypoints, % of (keypoint, frame)", 100,
+    ),
+    "frames": (
+        "n_frames", int, "frames per test clip, T (resampled)", "frames per clip, T", 1,
+    ),
+}  # fmt: skip
 
 
 class EvaluateError(ValueError):
@@ -84,7 +93,7 @@ def _setting_cfg(
             raise EvaluateError(f"{run_dir} has no checkpoints/best.ckpt")
         cfg.checkpoint = str(best.resolve())
     if kind in CORRUPTIONS:
-        key, cast, _ = CORRUPTIONS[kind]
+        key, cast = CORRUPTIONS[kind][:2]
         cfg.corrupt[key] = cast(value)
         if kind == "frames" and not _reads_features(str(cfg.model.name)):
             # the DataModule still computes the features: keep its Welch segment within T
@@ -264,16 +273,10 @@ def _figure(summary: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for row in summary["rows"]:
         if summary["kind"] in CORRUPTIONS:
-            percent = summary["kind"] != "frames"
-            xs = [(100 if percent else 1) * float(s.split("=")[1]) for s in summary["settings"]]
+            label, factor = CORRUPTIONS[summary["kind"]][3:]
+            xs = [factor * float(s.split("=")[1]) for s in summary["settings"]]
             stats = [row["f1"][s] for s in summary["settings"]]
-            ax.set_xlabel(
-                {
-                    "noise": "noise sigma, % of the mean link length",
-                    "missing": "missing keypoints, % of (keypoint, frame)",
-                    "frames": "frames per clip, T",
-                }[summary["kind"]]
-            )
+            ax.set_xlabel(label)
         else:
             items = sorted(row["f1_by_n_keypoints"].items(), key=lambda kv: int(kv[0]))
             xs = [int(k) for k, _ in items]
@@ -305,29 +308,42 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     noise = sub.add_parser("noise", help="F1 against Gaussian keypoint noise on the test part")
     noise.add_argument("runs", nargs="+", help="train.py run directories")
-    noise.add_argument("--sigmas", nargs="+", type=float, default=[0, 0.005, 0.01, 0.02, 0.05])
+    noise.add_argument(
+        "--sigmas",
+        dest="values",
+        metavar="SIGMA",
+        nargs="+",
+        type=float,
+        default=[0, 0.005, 0.01, 0.02, 0.05],
+    )
     noise.add_argument("--out", default="reports/robustness")
     noise.add_argument("--refit-physics", action="store_true", help=refit_help)
     missing = sub.add_parser("missing", help="F1 against keypoints missing in some frames")
     missing.add_argument("runs", nargs="+", help="train.py run directories")
-    missing.add_argument("--rates", nargs="+", type=float, default=[0, 0.1, 0.2, 0.4])
+    missing.add_argument(
+        "--rates", dest="values", metavar="RATE", nargs="+", type=float, default=[0, 0.1, 0.2, 0.4]
+    )
     missing.add_argument("--out", default="reports/missing")
     missing.add_argument("--refit-physics", action="store_true", help=refit_help)
     frames = sub.add_parser("frames", help="F1 against the number of frames of a test clip")
     frames.add_argument("runs", nargs="+", help="train.py run directories")
-    frames.add_argument("--lengths", nargs="+", type=int, default=[200, 100, 50, 25])
+    frames.add_argument(
+        "--lengths", dest="values", metavar="T", nargs="+", type=int, default=[200, 100, 50, 25]
+    )
     frames.add_argument("--out", default="reports/frames")
     size = sub.add_parser("size", help="F1 on every episode of other dataset files, against K")
     size.add_argument("runs", nargs="+", help="train.py run directories")
-    size.add_argument("--data", nargs="+", required=True, help="dataset files (.h5)")
+    size.add_argument(
+        "--data",
+        dest="values",
+        metavar="FILE",
+        nargs="+",
+        required=True,
+        help="dataset files (.h5)",
+    )
     size.add_argument("--out", default="reports/size")
     args = parser.parse_args(argv)
-    values = {
-        "noise": getattr(args, "sigmas", None),
-        "missing": getattr(args, "rates", None),
-        "frames": getattr(args, "lengths", None),
-        "size": getattr(args, "data", None),
-    }[args.kind]
+    values = args.values
     if args.kind == "noise" and any(s < 0 for s in values):
         parser.exit(2, "error: noise sigmas must be >= 0\n")
     if args.kind == "missing" and any(not 0 <= r < 1 for r in values):

@@ -15,10 +15,10 @@ from torch.utils.data import DataLoader, Dataset
 from arms.schema import SPLIT_PARTS, Episodes
 from structure_learning.corruption import (
     augment_batch,
-    merge_scenes,
     corrupt_episodes,
     corruption,
     episode_link_scale,
+    merge_scenes,
 )
 from structure_learning.corruption import augment as augment_spec
 from structure_learning.data.episodes import (
