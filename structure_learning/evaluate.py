@@ -95,9 +95,15 @@ def _setting_cfg(
     if kind in CORRUPTIONS:
         key, cast = CORRUPTIONS[kind][:2]
         cfg.corrupt[key] = cast(value)
-        if kind == "frames" and not _reads_features(str(cfg.model.name)):
+        if kind == "frames" and int(value) < int(cfg.features.nperseg):
+            if _reads_features(str(cfg.model.name)):
+                raise EvaluateError(
+                    f"{run_dir.name}: model {cfg.model.name} reads features over a "
+                    f"{cfg.features.nperseg}-frame Welch segment; it cannot be scored on clips "
+                    f"of {int(value)} frames"
+                )
             # the DataModule still computes the features: keep its Welch segment within T
-            cfg.features.nperseg = min(int(cfg.features.nperseg), int(value))
+            cfg.features.nperseg = int(value)
     else:
         path = Path(value).resolve()
         if not path.is_file():

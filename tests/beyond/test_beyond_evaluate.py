@@ -116,15 +116,16 @@ def test_missing_and_frames_corrupt_the_test_part_as_asked(runs, tmp_path):
     assert short["corrupt"] == "n_frames 30 on test"
     assert short["test"]["n_pairs"] == clean["test"]["n_pairs"]
     # a model of positions only is scored on clips shorter than the features' Welch segment
-    from structure_learning.evaluate import _setting_cfg, _source
+    from structure_learning.evaluate import EvaluateError, _setting_cfg, _source
 
     metrics, cfg = _source(out["relational"])
     cfg.features.nperseg = 58
     c = _setting_cfg(cfg, metrics, out["relational"], tmp_path / "x", "frames", 25)
     assert c.corrupt.n_frames == 25 and c.features.nperseg == 25
-    cfg.model.name = "transformer"  # reads the features: its input stays as it was trained
-    c = _setting_cfg(cfg, metrics, out["relational"], tmp_path / "x", "frames", 25)
-    assert c.features.nperseg == 58
+    cfg.model.name = "transformer"  # reads the features: its input cannot shrink with T
+    with pytest.raises(EvaluateError, match="cannot be scored on clips of 25 frames"):
+        _setting_cfg(cfg, metrics, out["relational"], tmp_path / "x", "frames", 25)
+    assert _setting_cfg(cfg, metrics, out["relational"], tmp_path / "x", "frames", 58)
 
 
 def test_bad_input_is_one_line_and_exit_2(runs, tmp_path, capsys):
