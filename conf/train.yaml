@@ -40,19 +40,23 @@ augment:
   remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
   merge: 0.0        # probability that the next scene of the batch is set down beside one
 
-# per-keypoint input signals (structure_learning.features.FeatureConfig)
+# per-keypoint input signals (structure_learning.features.FeatureConfig; its dataclass defaults
+# are the first, literal reading: per-signal scaling to [0, 1], stride 4)
 features:
   nperseg: 58        # Welch segment length: 58 -> 30 frequency bins
   noverlap: null     # half a segment
   fs: 1.0
   jerk_order: 1      # numpy.gradient applied once, as in the thesis
   log_psd: false
-  # the LSTMs read every stride-th frame of xy and jerk (T = 200 -> 50 steps); jerk and PSD
-  # are computed from every frame first. 4x cheaper, and the LSTMs learn much sooner
-  # (lstm_freq_jerk, unseen, 30 quick epochs: test F1 0.56 at stride 4 against 0.00 after
-  # 8 epochs at stride 1); features.stride=1 gives the thesis' full-rate input
-  stride: 4
-  scaling: signal    # signal (each keypoint coordinate) | episode (keeps the geometry)
+  # the LSTMs read every stride-th frame of xy and jerk (T = 200 -> 25 steps); jerk and PSD
+  # are computed from every frame first. Cheaper, and the LSTMs learn sooner (docs/results.md,
+  # "Reproducing the thesis"); features.stride=1 gives the thesis' full-rate input
+  stride: 8
+  # episode: one min-max range over all keypoints and both coordinates of an episode, so a
+  # link keeps its length and a pair its distance relative to the object (per-signal scaling
+  # of each keypoint coordinate bends every link: the pair models learnt next to nothing)
+  scaling: episode   # episode | signal (each keypoint coordinate on its own) | none
+  range: [-1.0, 1.0] # (min, max) of the scaled signals, thesis eq. 3.2: centred on zero
   cache: memory      # memory | file (an .npz next to the dataset) | none
 
 loader:

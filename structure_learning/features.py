@@ -44,9 +44,15 @@ class FeatureConfig:
     log_psd: bool = False  # log10 of the PSD before scaling
     stride: int = 4  # keep every stride-th frame of xy and jerk (the PSD uses every frame)
     scaling: str = "signal"  # signal | episode | none
+    # (min, max) of the scaled signals (thesis eq. 3.2); (-1, 1) centres them on zero
+    range: tuple[float, float] = (0.0, 1.0)
     cache: str = "memory"  # memory | file | none
 
     def __post_init__(self):
+        lo, hi = (float(v) for v in self.range)
+        if not lo < hi:
+            raise ValueError(f"features.range must be [min, max] with min < max, got {self.range}")
+        object.__setattr__(self, "range", (lo, hi))
         if self.scaling not in SCALINGS:
             raise ValueError(f"features.scaling must be one of {SCALINGS}, got '{self.scaling}'")
         if self.cache not in CACHES:
@@ -66,6 +72,10 @@ class FeatureConfig:
         """The settings that change the feature values (not where they are cached)."""
         d = dataclasses.asdict(self)
         d.pop("cache")
+        if d["range"] == (0.0, 1.0):
+            d.pop("range")  # the key of files cached before the option existed stays the same
+        else:
+            d["range"] = list(d["range"])
         return d
 
 
@@ -142,11 +152,14 @@ def episode_features(
     raw["psd"] = np.log10(psd + 1e-12) if config.log_psd else psd
     out = {}
     mask = valid[:, :, None, None]
+    lo, hi = config.range
     for name, x in raw.items():
         if config.scaling == "signal":
             x = minmax_scale(x, axes=(2,))  # each keypoint coordinate over its sequence
         elif config.scaling == "episode":
             x = minmax_scale(x, axes=(1, 2, 3), where=mask)  # padding out of the range
+        if config.scaling != "none":
+            x = x * (hi - lo) + lo
         out[name] = np.where(mask, x, 0.0).astype(np.float32)
     return out
 

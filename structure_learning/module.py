@@ -30,6 +30,7 @@ from torchmetrics.classification import (
 )
 
 from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
+from structure_learning.models import output_bias as output_bias_of
 
 
 def _metrics(prefix: str, threshold: float) -> MetricCollection:
@@ -64,12 +65,16 @@ class StructureModule(L.LightningModule):
         threshold: float = 0.5,
         features: dict | None = None,
         k_max: int | None = None,
+        output_bias: float | None = None,
     ):
         super().__init__()
         self.save_hyperparameters()
         self.level = MODEL_LEVEL[model]
         self.inputs = MODEL_INPUTS[model]
         self.net = build_model(model, **(model_kwargs or {}))
+        if output_bias is not None:  # e.g. the log-odds of the training share of links
+            with torch.no_grad():
+                output_bias_of(self.net).fill_(float(output_bias))
         self.val_metrics = _metrics("val_", threshold)
         self.test_metrics = _metrics("test_", threshold)
         self.history: list[dict] = []

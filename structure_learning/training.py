@@ -118,15 +118,31 @@ def model_kwargs(cfg: DictConfig, k_max: int) -> dict:
     return kwargs
 
 
+def _train_links(dm) -> tuple[float, float]:
+    """(links, pairs) over the valid pairs of the training part."""
+    n = dm.tensors.n_keypoints[dm.parts["train"]]
+    pos = float(dm.tensors.adjacency[dm.parts["train"]].sum()) / 2
+    return pos, float((n * (n - 1) // 2).sum())
+
+
 def _pos_weight(value, dm) -> float | None:
     """`auto`: negatives / positives over the training pairs (balanced BCE)."""
     if value in (None, "none", "null"):
         return None
     if value == "auto":
-        n = dm.tensors.n_keypoints[dm.parts["train"]]
-        pos = float(dm.tensors.adjacency[dm.parts["train"]].sum()) / 2
-        pairs = float((n * (n - 1) // 2).sum())
+        pos, pairs = _train_links(dm)
         return (pairs - pos) / max(pos, 1.0)
+    return float(value)
+
+
+def _output_bias(value, dm) -> float | None:
+    """`prior`: the log-odds of the training share of links, so that training starts at the
+    loss of the class prior instead of spending its first epochs getting there."""
+    if value in (None, "none", "null"):
+        return None
+    if value == "prior":
+        pos, pairs = _train_links(dm)
+        return float(np.log(max(pos, 1.0) / max(pairs - pos, 1.0)))
     return float(value)
 
 
@@ -170,6 +186,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         threshold=float(m.get("threshold", 0.5)),
         features=OmegaConf.to_container(cfg.features, resolve=True),
         k_max=dm.k_max,
+        output_bias=_output_bias(m.get("output_bias"), dm),
     )
     callbacks = _instantiate_all(cfg.get("callbacks"))
     loggers = _instantiate_all(cfg.get("logger"))

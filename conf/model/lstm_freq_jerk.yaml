@@ -15,3 +15,4 @@ scheduler: cosine
 warmup_epochs: 0
 pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
 threshold: 0.5
+output_bias: prior     # initial bias of the link logit: null, a number, or prior (log-odds of the training share of links)

@@ -77,6 +77,17 @@ def model_config(name: str, **kwargs):
     return config_cls(**kwargs)
 
 
+def output_bias(net: nn.Module) -> nn.Parameter:
+    """The bias of a model's final logit: the last linear layer of its `head` MLP (pair models)
+    or the head's own `bias` (the transformer's inner-product head)."""
+    head = getattr(net, "head", None)
+    if isinstance(head, nn.Sequential) and isinstance(head[-1], nn.Linear):
+        return head[-1].bias
+    if isinstance(getattr(head, "bias", None), nn.Parameter):
+        return head.bias
+    raise ValueError(f"{type(net).__name__} has no output bias to set")
+
+
 def build_model(name: str, **kwargs) -> nn.Module:
     """Build model `name` from the fields of its config dataclass (defaults for the rest)."""
     config = model_config(name, **kwargs)
@@ -89,5 +100,6 @@ __all__ = [
     "MODEL_LEVEL",
     "build_model",
     "model_config",
+    "output_bias",
     "register_model",
 ]

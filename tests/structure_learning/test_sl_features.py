@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -91,3 +93,49 @@ def test_features_are_cached_by_content_and_config(tmp_path):
     assert all(np.array_equal(a[k], b[k]) for k in a)
     c = F.cached_episode_features(kp, n, F.FeatureConfig(nperseg=8, cache="file"), path)
     assert c["psd"].shape[2] == 5 and len(list(tmp_path.glob("*.npz"))) == 2
+
+
+def _rigid_pair_and_free_keypoint(t: int = 64) -> np.ndarray:
+    """[T, 3, 2]: keypoints 0 and 1 on one turning rigid link of length 0.3, keypoint 2 on
+    its own path across the scene."""
+    a = np.linspace(0, 3, t)
+    kp = np.zeros((t, 3, 2))
+    kp[:, 0] = np.stack([0.2 * a, 0.1 * np.sin(a)], -1)
+    kp[:, 1] = kp[:, 0] + 0.3 * np.stack([np.cos(2 * a), np.sin(2 * a)], -1)
+    kp[:, 2] = np.stack([2 - a, 0.5 * np.cos(a)], -1)
+    return kp
+
+
+def _distance_cv(xy: np.ndarray, i: int, j: int) -> float:
+    d = np.linalg.norm(xy[i] - xy[j], axis=-1)
+    return float(d.std() / d.mean())
+
+
+def test_default_scaling_keeps_a_rigid_link_rigid():
+    """The trainer's default features keep the relative geometry of the keypoints: a link's
+    scaled length stays constant. Per-signal scaling (the first default) bent it, which left the
+    pair models nothing but correlations to learn from (issue 12)."""
+    from hydra import compose, initialize_config_dir
+
+    conf_dir = Path(__file__).resolve().parents[2] / "conf"
+    with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
+        cfg = compose("train", overrides=["features.nperseg=16"])
+    config = F.feature_config(dict(cfg.features))
+    kp = _rigid_pair_and_free_keypoint()
+    xy = F.keypoint_features(kp, config)["xy"]
+    assert _distance_cv(xy, 0, 1) < 1e-5 < 0.1 < _distance_cv(xy, 0, 2)
+    bent = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, scaling="signal"))["xy"]
+    assert _distance_cv(bent, 0, 1) > 0.05
+
+
+def test_range_sets_the_bounds_of_every_scaled_signal():
+    kp = _rigid_pair_and_free_keypoint()
+    for scaling in ("signal", "episode"):
+        out = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, scaling=scaling, range=(-1, 1)))
+        for name in F.FEATURE_NAMES:
+            assert out[name].min() == pytest.approx(-1) and out[name].max() == pytest.approx(1)
+    unit = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, scaling="episode"))["xy"]
+    centred = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, scaling="episode", range=[-1, 1]))
+    assert np.allclose(centred["xy"], 2 * unit - 1, atol=1e-6)
+    with pytest.raises(ValueError, match="range"):
+        F.FeatureConfig(range=(1, 0))

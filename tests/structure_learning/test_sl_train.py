@@ -175,3 +175,27 @@ def test_resolved_config_is_saved(make_cfg, tmp_path):
     train(cfg)
     saved = OmegaConf.load(tmp_path / "run" / "config.yaml")
     assert saved.model.name == "lstm_jerk" and saved.features.nperseg == 16
+
+
+THESIS_MODELS = ("lstm_baseline", "lstm_jerk", "lstm_freq_jerk", "lstm_context", "transformer")
+
+
+@pytest.mark.parametrize("model", THESIS_MODELS)
+def test_training_starts_at_the_log_odds_of_the_training_links(make_cfg, model):
+    """The thesis models start from the class prior: their logit's bias is the log-odds of
+    the share of linked pairs in the training part (at bias 0 the pair models spent their
+    first epochs moving every pair below 0.5, at validation F1 0: issue 12)."""
+    from structure_learning.models import output_bias
+
+    cfg = make_cfg(model, "trainer.max_epochs=1", "trainer.limit_train_batches=0", "logger=none")
+    assert cfg.model.output_bias == "prior"
+    _, objects = train(cfg)
+    dm = objects["datamodule"]
+    adjacency = dm.episodes.arrays["adjacency"][dm.parts["train"]]
+    n = dm.episodes.arrays["n_keypoints"][dm.parts["train"]].astype(int)
+    links = adjacency.sum() / 2
+    pairs = (n * (n - 1) // 2).sum()
+    expect = np.log(links / (pairs - links))
+    bias = output_bias(objects["module"].net)
+    assert float(bias) == pytest.approx(expect, rel=1e-6)
+    assert expect < -0.5  # links are the minority class
