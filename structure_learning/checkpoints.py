@@ -23,7 +23,9 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+import re
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -167,11 +169,78 @@ def pretrained_files() -> dict[str, Path]:
     return {p.stem: p for p in sorted(PRETRAINED_DIR.glob("*.pt"))}
 
 
-# -- export: a training run's Lightning checkpoint -> a packaged model file ---------------------
+# -- training checkpoints: what train.py writes, and evaluate, export and resume read ----------
 
-#: modules whose classes a Lightning checkpoint of ours may hold besides tensors (the RNG state
-#: is numpy arrays, hyperparameters may be OmegaConf containers); no others are unpickled
-_TRUSTED_MODULES = ("numpy", "omegaconf", "collections", "typing", "pathlib")
+
+def _library_globals() -> list:
+    """The only classes a training checkpoint may hold besides tensors and plain Python: the
+    pieces of a NumPy array and scalar. Checkpoints written before the RNG state was stored as
+    plain lists hold NumPy's RNG state (a uint32 array) and NumPy floats; these classes rebuild
+    data only, never call anything else."""
+    import numpy as np
+
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # numpy < 2
+        from numpy.core import multiarray
+    return [
+        np.ndarray,
+        np.dtype,
+        multiarray._reconstruct,
+        multiarray.scalar,
+        np.dtypes.UInt32DType,
+        np.dtypes.Float64DType,
+    ]
+
+
+@contextmanager
+def checkpoint_globals():
+    """Around Lightning's own `weights_only=True` loads (resume, testing the best checkpoint):
+    allow `_library_globals()` and nothing else."""
+    import torch
+
+    with torch.serialization.safe_globals(_library_globals()):
+        yield
+
+
+def load_training_checkpoint(path: str | os.PathLike) -> dict:
+    """A Lightning checkpoint of StructureModule, loaded with `torch.load(weights_only=True)`,
+    so no code from the file runs; CheckpointError (one line naming the file) for a missing,
+    truncated or foreign file, or one that holds anything but tensors and plain Python."""
+    import torch
+
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    try:
+        with checkpoint_globals(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            content = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:  # a weights-only load refused something in the file
+        found = re.search(r"GLOBAL (\S+)", str(e))
+        what = f"'{found.group(1)}'" if found else "a Python object"
+        raise CheckpointError(
+            f"checkpoint {path} is not one of structure-learning's training: it holds {what}, "
+            "which is never loaded"
+        ) from None
+    except Exception:  # not a zip or pickle at all, or a truncated one
+        raise CheckpointError(
+            f"checkpoint {path} cannot be read: not a torch checkpoint, or truncated"
+        ) from None
+    info = content.get("structure_learning") if isinstance(content, dict) else None
+    if not isinstance(info, dict) or not isinstance(content.get("state_dict"), dict):
+        raise CheckpointError(
+            f"checkpoint {path} is not one of structure-learning's training "
+            "(it has no 'structure_learning' entry)"
+        )
+    if not isinstance(info.get("model"), str) or not isinstance(info.get("model_kwargs"), dict):
+        raise CheckpointError(f"checkpoint {path}: its 'structure_learning' entry is incomplete")
+    if not all(isinstance(v, torch.Tensor) for v in content["state_dict"].values()):
+        raise CheckpointError(f"checkpoint {path}: its state_dict holds something besides tensors")
+    return content
+
+
+# -- export: a training run's Lightning checkpoint -> a packaged model file ---------------------
 
 
 def find_best_checkpoint(run_dir: Path) -> Path:
@@ -188,7 +257,8 @@ def find_best_checkpoint(run_dir: Path) -> Path:
     if "best.ckpt" in names:
         return names["best.ckpt"]
     if "last.ckpt" in names:
-        for state in (_load_lightning(names["last.ckpt"]).get("callbacks") or {}).values():
+        last = load_training_checkpoint(names["last.ckpt"])
+        for state in (last.get("callbacks") or {}).values():
             best = Path(str(state.get("best_model_path", "")) if isinstance(state, dict) else "")
             if best.name in names and best.name != "last.ckpt":
                 return names[best.name]
@@ -201,45 +271,6 @@ def find_best_checkpoint(run_dir: Path) -> Path:
         f"{run_dir} holds several checkpoints ({', '.join(p.name for p in ckpts)}) and none is "
         "marked best; pass the one to export"
     )
-
-
-def _load_lightning(path: Path) -> dict:
-    """Load a Lightning checkpoint without running code from it: plain tensors, plus the
-    classes of `_TRUSTED_MODULES` only."""
-    import importlib
-
-    import torch
-
-    try:
-        unsafe = torch.serialization.get_unsafe_globals_in_checkpoint(path)
-    except Exception as e:
-        raise CheckpointError(f"cannot read {path} as a checkpoint: {_one_line(e)}") from None
-    allowed = []
-    for name in unsafe:
-        module, _, attr = name.rpartition(".")
-        if module.split(".")[0] not in _TRUSTED_MODULES:
-            raise CheckpointError(
-                f"{path} is not a checkpoint of structure-learning's training: it holds '{name}', "
-                "which is not loaded"
-            )
-        try:
-            allowed.append(getattr(importlib.import_module(module), attr))
-        except (ImportError, AttributeError):
-            raise CheckpointError(f"{path} needs '{name}', which is not installed") from None
-    if any(name.startswith("numpy") for name in unsafe):
-        # numpy scalars and arrays (the RNG state) name their dtype classes only when rebuilt
-        import numpy as np
-
-        allowed += [getattr(np.dtypes, n) for n in dir(np.dtypes) if n.endswith("DType")]
-    try:
-        with torch.serialization.safe_globals(allowed), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            content = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise CheckpointError(f"cannot load {path} safely: {_one_line(e)}") from None
-    if not isinstance(content, dict):
-        raise CheckpointError(f"{path} is not a Lightning checkpoint")
-    return content
 
 
 def _one_line(e: BaseException) -> str:
@@ -317,13 +348,8 @@ def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path,
         raise CheckpointError(
             f"{source} is neither a training run folder nor a Lightning checkpoint (.ckpt)"
         )
-    content = _load_lightning(ckpt)
-    info = content.get("structure_learning")
-    if not isinstance(info, dict) or "model" not in info or "state_dict" not in content:
-        raise CheckpointError(
-            f"{ckpt} is not a checkpoint of structure-learning's training "
-            "(it has no 'structure_learning' entry)"
-        )
+    content = load_training_checkpoint(ckpt)
+    info = content["structure_learning"]
     state = {k[4:]: v for k, v in content["state_dict"].items() if k.startswith("net.")}
     facts = _run_facts(run_dir)
     n_frames = facts["n_frames"]

@@ -28,7 +28,9 @@ from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
 
+import yaml
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from structure_learning.data import DataError
 from structure_learning.report_runs import RunError, Stat, load_run
@@ -51,8 +53,31 @@ CORRUPTIONS = {
 }  # fmt: skip
 
 
+#: what a run's config.yaml may ask Hydra to build (what conf/ names): a run directory may come
+#: from someone else, and `_target_` is a call, so evaluate builds nothing else from one
+KNOWN_TARGETS = frozenset(
+    {
+        "lightning.pytorch.Trainer",
+        "lightning.pytorch.callbacks.ModelCheckpoint",
+        "lightning.pytorch.callbacks.EarlyStopping",
+        "lightning.pytorch.loggers.CSVLogger",
+        "lightning.pytorch.loggers.TensorBoardLogger",
+    }
+)
+
+
 class EvaluateError(ValueError):
     """A run directory or option that cannot be evaluated; the message is one line."""
+
+
+def _targets(node) -> list[str]:
+    """Every `_target_` value in a config (nested dicts and lists)."""
+    if isinstance(node, dict):
+        found = [str(node["_target_"])] if "_target_" in node else []
+        return found + [t for v in node.values() for t in _targets(v)]
+    if isinstance(node, list):
+        return [t for v in node for t in _targets(v)]
+    return []
 
 
 def _source(run_dir: Path) -> tuple[dict, object]:
@@ -65,7 +90,27 @@ def _source(run_dir: Path) -> tuple[dict, object]:
         raise EvaluateError(str(err)) from None
     if metrics.get("evaluated_checkpoint") or metrics.get("corrupt", "none") != "none":
         raise EvaluateError(f"{run_dir} is itself an evaluation, not a training run")
-    cfg = OmegaConf.load(run_dir / "config.yaml")
+    config = run_dir / "config.yaml"
+    not_a_run = f"{config} is not the config of a train.py run"
+    try:
+        cfg = OmegaConf.load(config)
+        plain = OmegaConf.to_container(cfg, resolve=False)
+        lacks = [
+            key
+            for key in ("model.name", "features.nperseg", "trainer._target_")
+            if not isinstance(plain, dict) or OmegaConf.select(cfg, key) is None
+        ]
+    except (OmegaConfBaseException, yaml.YAMLError, ValueError) as err:
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise EvaluateError(f"{not_a_run}: {first}") from None
+    if lacks:
+        raise EvaluateError(f"{not_a_run}: it has no {', '.join(lacks)}")
+    unknown = sorted(set(_targets(plain)) - KNOWN_TARGETS)
+    if unknown:
+        raise EvaluateError(
+            f"{config} names _target_ {', '.join(unknown)}, which evaluate does not build "
+            f"(it builds only {', '.join(sorted(KNOWN_TARGETS))})"
+        )
     OmegaConf.set_struct(cfg, False)
     return metrics, cfg
 

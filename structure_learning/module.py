@@ -5,16 +5,18 @@ object-level models give a K x K logit matrix whose loss covers only the upper t
 each episode's valid block. The network is built by name from `structure_learning.models`,
 so a checkpoint is rebuilt from its `structure_learning` entry:
 
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    ckpt = load_training_checkpoint(path)  # torch.load(weights_only=True), checked
     info = ckpt["structure_learning"]  # model, model_kwargs, level, features, k_max, threshold
     net = build_model(info["model"], **info["model_kwargs"])
     net.load_state_dict(net_state_dict(ckpt))
 
-(`load_net(path)` does both.)
+(`load_net(path)` does both.) What the module adds to a checkpoint is plain Python and tensors
+only, so `torch.load(weights_only=True)` reads it and no code from a checkpoint file ever runs.
 """
 
 from __future__ import annotations
 
+import math
 import random
 
 import lightning as L
@@ -29,6 +31,7 @@ from torchmetrics.classification import (
     BinaryRecall,
 )
 
+from structure_learning.checkpoints import load_training_checkpoint
 from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
 
 
@@ -168,11 +171,11 @@ class StructureModule(L.LightningModule):
             epochs = max(int(self.trainer.max_epochs or 1), 1)
             warm = int(self.hparams.warmup_epochs)
 
-            def factor(epoch: int) -> float:
+            def factor(epoch: int) -> float:  # a Python float: the checkpoint keeps the lr
                 if epoch < warm:
                     return (epoch + 1) / (warm + 1)
                 progress = (epoch - warm) / max(epochs - warm, 1)
-                return 0.5 * (1 + np.cos(np.pi * min(progress, 1.0))) * 0.99 + 0.01
+                return 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))) * 0.99 + 0.01
 
             sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
             return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
@@ -197,9 +200,10 @@ class StructureModule(L.LightningModule):
             "threshold": hp.threshold,
         }
         checkpoint["history"] = list(self.history)
-        checkpoint["rng"] = {
+        name, key, pos, has_gauss, gauss = np.random.get_state()
+        checkpoint["rng"] = {  # a tensor, lists and numbers: no NumPy objects in the file
             "torch": torch.get_rng_state(),
-            "numpy": np.random.get_state(),
+            "numpy": [str(name), key.tolist(), int(pos), int(has_gauss), float(gauss)],
             "python": random.getstate(),
         }
 
@@ -211,7 +215,8 @@ class StructureModule(L.LightningModule):
         rng = checkpoint.get("rng")
         if rng is not None:
             torch.set_rng_state(rng["torch"])
-            np.random.set_state(rng["numpy"])
+            name, key, pos, has_gauss, gauss = rng["numpy"]
+            np.random.set_state((name, np.asarray(key, np.uint32), pos, has_gauss, gauss))
             random.setstate(rng["python"])
 
 
@@ -221,9 +226,10 @@ def net_state_dict(checkpoint: dict) -> dict[str, torch.Tensor]:
 
 
 def load_net(path, map_location="cpu"):
-    """(model in eval mode, the checkpoint's `structure_learning` info dict) from a checkpoint."""
-    ckpt = torch.load(path, map_location=map_location, weights_only=False)
+    """(model in eval mode, the checkpoint's `structure_learning` info dict) from a checkpoint;
+    CheckpointError (one line) for a file that is not one."""
+    ckpt = load_training_checkpoint(path)
     info = ckpt["structure_learning"]
     net = build_model(info["model"], **info["model_kwargs"])
     net.load_state_dict(net_state_dict(ckpt))
-    return net.eval(), info
+    return net.to(map_location).eval(), info

@@ -21,6 +21,11 @@ from hydra.utils import instantiate, to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
 from structure_learning import metrics as M
+from structure_learning.checkpoints import (
+    CheckpointError,
+    checkpoint_globals,
+    load_training_checkpoint,
+)
 from structure_learning.corruption import augment as augment_spec
 from structure_learning.corruption import corrupt_episodes, corruption
 from structure_learning.data import DataError, ObjectDataModule, PairDataModule
@@ -171,27 +176,32 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         features=OmegaConf.to_container(cfg.features, resolve=True),
         k_max=dm.k_max,
     )
-    callbacks = _instantiate_all(cfg.get("callbacks"))
-    loggers = _instantiate_all(cfg.get("logger"))
     if cfg.get("checkpoint"):
         return _evaluate_checkpoint(cfg, dm, module, start)
     if dm.split == ALL:
         raise DataError(f"split '{ALL}' has no training part; it is for checkpoint=<file> runs")
-    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
 
     ckpt_path = None
     if cfg.get("resume"):
         last = out_dir / "checkpoints" / "last.ckpt"
         if last.is_file():
+            _check_checkpoint(last, "; remove it to start afresh")
             ckpt_path = str(last)
             print(f"resuming from {last}", flush=True)
         else:
             print(f"resume=true but {last} does not exist; starting afresh", flush=True)
-    trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path, weights_only=False)
-
-    ckpt_cb = trainer.checkpoint_callback
-    best = getattr(ckpt_cb, "best_model_path", "") if ckpt_cb is not None else ""
-    trainer.test(module, datamodule=dm, ckpt_path=best or None, verbose=False, weights_only=False)
+    callbacks = _instantiate_all(cfg.get("callbacks"))
+    loggers = _instantiate_all(cfg.get("logger"))
+    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    # Lightning loads the checkpoints itself (resume, then the best one for testing):
+    # weights only, so no code from a file runs
+    with checkpoint_globals():
+        trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path, weights_only=True)
+        ckpt_cb = trainer.checkpoint_callback
+        best = getattr(ckpt_cb, "best_model_path", "") if ckpt_cb is not None else ""
+        trainer.test(
+            module, datamodule=dm, ckpt_path=best or None, verbose=False, weights_only=True
+        )
 
     # -- predictions and metrics over every valid test pair, from the best checkpoint ------
     test_eps = dm.parts["test"]
@@ -225,13 +235,8 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
     """`checkpoint=<file>`: no training; the test part scored with the checkpoint's weights
     (model and feature settings must match the command line's)."""
     path = Path(to_absolute_path(str(cfg.checkpoint)))
-    if not path.is_file():
-        raise DataError(f"checkpoint {path} does not exist")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-        info = ckpt["structure_learning"]
-    except Exception as err:  # noqa: BLE001 -- any unreadable file is the same user error
-        raise DataError(f"checkpoint {path} is not a training checkpoint ({err})") from None
+    ckpt = _check_checkpoint(path)
+    info = ckpt["structure_learning"]
     mine = module.hparams
     for key, theirs, ours in [
         ("model", info["model"], mine.model),
@@ -242,17 +247,25 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
             ours = {k: v for k, v in ours.items() if k != "k_max"}
         if theirs != ours:
             raise DataError(f"checkpoint {path} has {key}={theirs}, the command line {ours}")
-    if info["level"] == "pair" and info.get("features") != dict(mine.features):
+    if info.get("level") == "pair" and info.get("features") != dict(mine.features):
         raise DataError(f"checkpoint {path} was trained with other features: {info['features']}")
     k_ckpt = info["model_kwargs"].get("k_max")
-    if k_ckpt is not None and int(k_ckpt) < dm.k_max:
+    if k_ckpt is not None and not isinstance(k_ckpt, int):
+        raise DataError(f"checkpoint {path} has model.net.k_max={k_ckpt!r}, not a number")
+    if k_ckpt is not None and k_ckpt < dm.k_max:
         raise DataError(
             f"checkpoint {path} ({info['model']}) takes at most {k_ckpt} keypoints; the data "
             f"have up to {dm.k_max}"
         )
     if k_ckpt is not None:
         module = StructureModule(**{**dict(mine), "model_kwargs": info["model_kwargs"]})
-    module.net.load_state_dict(net_state_dict(ckpt))
+    try:
+        module.net.load_state_dict(net_state_dict(ckpt))
+    except RuntimeError:  # names or shapes of the weights differ from the model's
+        raise DataError(
+            f"checkpoint {path}: its weights do not fit model {info['model']} with these "
+            f"model.net settings"
+        ) from None
     trainer: L.Trainer = instantiate(
         cfg.trainer, callbacks=[], logger=False, enable_checkpointing=False
     )
@@ -270,6 +283,14 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
         cfg, dm.path, dm.split, dm.episodes, dm.parts, probs, training, start
     )
     return metrics, {"cfg": cfg, "datamodule": dm, "module": module, "probs": probs}
+
+
+def _check_checkpoint(path: Path, hint: str = "") -> dict:
+    """The checkpoint at `path` loaded safely (weights only), or DataError in one line."""
+    try:
+        return load_training_checkpoint(path)
+    except CheckpointError as err:
+        raise DataError(f"{err}{hint}") from None
 
 
 def _n_objects(object_id: np.ndarray, n_keypoints: np.ndarray) -> np.ndarray:
