@@ -11,9 +11,10 @@ Bad input gives one line on stderr and exit code 2.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+from arms import shared_dir
+
+CONF_DIR = shared_dir("conf")
 
 
 def _fail(message: str) -> None:
@@ -108,7 +109,7 @@ def _hydra_app() -> None:
 
     from arms.dataset import UserError, generate_dataset
 
-    @hydra.main(config_path="../conf", config_name="arms", version_base="1.3")
+    @hydra.main(config_path=str(CONF_DIR), config_name="arms", version_base="1.3")
     def app(cfg: DictConfig) -> None:
         try:
             path = generate_dataset(cfg)

@@ -13,14 +13,14 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from arms import shared_dir
 from arms.families import Blueprint
 
-TEMPLATE = Path(__file__).resolve().parent.parent / "mjcf_templates" / "scene.xml"
+TEMPLATE = shared_dir("mjcf_templates") / "scene.xml"
 LINK_RADIUS = 0.012
 #: the joints of a free base, in qpos order: (type, axis in the base's frame at yaw 0)
 BASE_JOINTS = {
