@@ -21,7 +21,8 @@ $(STAMP): pyproject.toml
 	$(PIP) install -q --upgrade pip
 	@# the CPU build of torch first, pinned, so nothing pulls a CUDA build over it
 	$(PIP) install -q $(TORCH)
-	$(PIP) install -q -e '.[dev]'
+	@# pose (movement) too: every test runs, the DeepLabCut and SLEAP readers' included
+	$(PIP) install -q -e '.[dev,pose]'
 	@touch $(STAMP)
 
 install: $(STAMP) ## create .venv with the CPU build of torch and the package (idempotent)

@@ -17,10 +17,6 @@ ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "conf" / "experiment").glob("*.yaml"))
 DATA = {"table_5_1": "seen", "table_5_2": "unseen", "table_5_3": "multi"}
 
-pytestmark = pytest.mark.skipif(
-    not (ROOT / "train.py").is_file(), reason="train.py (the learning pipeline) is not there yet"
-)
-
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory) -> Path:

@@ -175,3 +175,25 @@ def test_resolved_config_is_saved(make_cfg, tmp_path):
     train(cfg)
     saved = OmegaConf.load(tmp_path / "run" / "config.yaml")
     assert saved.model.name == "lstm_jerk" and saved.features.nperseg == 16
+
+
+@pytest.mark.gpu
+def test_gpu_trainer_runs_one_batch(data_dir, tmp_path):
+    """`trainer=gpu` as a user picks it: one training, validation and test batch on CUDA."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(
+            "train",
+            overrides=[
+                "model=transformer",
+                "trainer=gpu",
+                "trainer.fast_dev_run=1",
+                "logger=none",
+                f"paths.data_dir={data_dir}",
+                f"paths.output_dir={tmp_path}",
+                "features.nperseg=16",
+            ],
+        )
+    metrics, objects = train(cfg)
+    assert objects["trainer"].strategy.root_device.type == "cuda"
+    assert next(objects["module"].parameters()).is_cuda
+    assert 0.0 <= metrics["test"]["f1"] <= 1.0 and (tmp_path / "predictions.h5").is_file()
