@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-__all__ = ["shared_dir"]
+__all__ = ["help_groups", "shared_dir"]
 
 _HERE = Path(__file__).resolve().parent
 
@@ -14,3 +14,15 @@ def shared_dir(name: str) -> Path:
         if folder.is_dir():
             return folder
     raise FileNotFoundError(f"{name}/ is neither in {_HERE} nor in {_HERE.parent}")
+
+
+def help_groups(*groups: str) -> str:
+    """`group: option, option` lines of `groups` in the Hydra app being composed: the
+    `${help_groups:...}` resolver in the --help templates of conf/arms.yaml and conf/train.yaml,
+    which share conf/ and list only their own groups."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    if not GlobalHydra.instance().is_initialized():  # resolved outside a Hydra app
+        return ", ".join(groups)
+    loader = GlobalHydra.instance().config_loader()
+    return "\n".join(f"{g}: {', '.join(loader.get_group_options(g))}" for g in groups)

@@ -105,9 +105,12 @@ def _precheck(overrides: list[str]) -> None:
 
 def _hydra_app() -> None:
     import hydra
-    from omegaconf import DictConfig
+    from omegaconf import DictConfig, OmegaConf
 
+    from arms import help_groups
     from arms.dataset import UserError, generate_dataset
+
+    OmegaConf.register_new_resolver("help_groups", help_groups, replace=True)
 
     @hydra.main(config_path=str(CONF_DIR), config_name="arms", version_base="1.3")
     def app(cfg: DictConfig) -> None:

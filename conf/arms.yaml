@@ -35,6 +35,22 @@ base_motion:                # free_base: how far the base moves from its start, 
   yaw: 0.5                  # rad
 
 hydra:
+  # --help lists this app's config groups only (conf/ holds the trainer's too)
+  help:
+    app_name: python -m arms
+    template: |-
+      ${hydra.help.header}
+      == Configuration groups ==
+      Compose your configuration from those groups (group=option)
+
+      ${help_groups:dataset}
+
+      == Config ==
+      Override anything in the config (foo.bar=value)
+
+      $CONFIG
+
+      ${hydra.help.footer}
   run:
     dir: .
   sweep:

@@ -63,6 +63,22 @@ loader:
 miss_rate_bins: 5
 
 hydra:
+  # --help lists this app's config groups only (conf/ holds the generator's too)
+  help:
+    app_name: train.py
+    template: |-
+      ${hydra.help.header}
+      == Configuration groups ==
+      Compose your configuration from those groups (group=option)
+
+      ${help_groups:data,kinematics,model,trainer,callbacks,logger,paths,experiment}
+
+      == Config ==
+      Override anything in the config (foo.bar=value)
+
+      $CONFIG
+
+      ${hydra.help.footer}
   job:
     config:
       override_dirname:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -20,6 +21,7 @@ import torch
 from hydra.utils import instantiate, to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
+from arms import help_groups
 from structure_learning import metrics as M
 from structure_learning.checkpoints import (
     CheckpointError,
@@ -46,6 +48,7 @@ def _dirname(overrides: str) -> str:
 
 
 OmegaConf.register_new_resolver("sl_dirname", _dirname, replace=True)
+OmegaConf.register_new_resolver("help_groups", help_groups, replace=True)  # train.py --help
 
 
 class _DropAdverts(logging.Filter):
@@ -135,6 +138,50 @@ def _pos_weight(value, dm) -> float | None:
     return float(value)
 
 
+def _is_terminal() -> bool:
+    return sys.stdout.isatty()
+
+
+class EpochLine(L.Callback):
+    """One line per epoch on stdout, where Lightning's progress bar would fill a log file with
+    carriage returns: epoch, train loss, val F1, val AP (of this epoch's validation), seconds."""
+
+    def __init__(self):
+        self._tic = time.perf_counter()
+        self._val = None
+
+    def on_train_epoch_start(self, trainer, pl_module) -> None:
+        self._tic = time.perf_counter()
+        self._val = None
+
+    def on_validation_end(self, trainer, pl_module) -> None:  # the epoch's metrics are logged
+        if not trainer.sanity_checking:
+            m = trainer.callback_metrics
+            self._val = (m.get("val_f1"), m.get("val_ap"))
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        if not trainer.is_global_zero:
+            return
+        loss = trainer.callback_metrics.get("train_loss_epoch")
+        f1, ap = self._val or (None, None)
+        text = [f"{name} {'-' if v is None else f'{float(v):.4f}'}" for name, v in
+                [("train loss", loss), ("val F1", f1), ("val AP", ap)]]  # fmt: skip
+        seconds = time.perf_counter() - self._tic
+        print(f"epoch {trainer.current_epoch}: {', '.join(text)}, {seconds:.1f} s", flush=True)
+
+
+def build_trainer(cfg: DictConfig, callbacks: list, **kwargs) -> L.Trainer:
+    """The trainer of `cfg.trainer`. `enable_progress_bar: null` (the default) shows Lightning's
+    bar when stdout is a terminal and one `EpochLine` per epoch otherwise (sweeps, log files);
+    `false` gives the lines, `true` the bar."""
+    bar = cfg.trainer.get("enable_progress_bar")
+    bar = _is_terminal() if bar is None else bool(bar)
+    lines = [] if bar else [EpochLine()]
+    return instantiate(
+        cfg.trainer, callbacks=[*callbacks, *lines], enable_progress_bar=bar, **kwargs
+    )
+
+
 def _instantiate_all(group: DictConfig | None) -> list:
     if not group:
         return []
@@ -192,7 +239,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
             print(f"resume=true but {last} does not exist; starting afresh", flush=True)
     callbacks = _instantiate_all(cfg.get("callbacks"))
     loggers = _instantiate_all(cfg.get("logger"))
-    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    trainer = build_trainer(cfg, callbacks, logger=loggers or False)
     # Lightning loads the checkpoints itself (resume, then the best one for testing):
     # weights only, so no code from a file runs
     with checkpoint_globals():
@@ -266,9 +313,7 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
             f"checkpoint {path}: its weights do not fit model {info['model']} with these "
             f"model.net settings"
         ) from None
-    trainer: L.Trainer = instantiate(
-        cfg.trainer, callbacks=[], logger=False, enable_checkpointing=False
-    )
+    trainer = build_trainer(cfg, [], logger=False, enable_checkpointing=False)
     trainer.test(module, datamodule=dm, verbose=False)
     test_eps = dm.parts["test"]
     n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)

@@ -13,5 +13,6 @@ fast_dev_run: false
 limit_train_batches: null
 limit_val_batches: null
 num_sanity_val_steps: 0
-enable_progress_bar: false
+# null: Lightning's progress bar on a terminal, else one line per epoch (training.EpochLine)
+enable_progress_bar: null
 enable_model_summary: false

@@ -128,3 +128,14 @@ def test_render_with_mujoco(datasets, tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert png.exists() and ("(mujoco)" in r.stdout or "(matplotlib)" in r.stdout)
+
+
+def test_help_lists_the_generator_groups_only():
+    r = run_cli("--help")
+    assert r.returncode == 0, r.stderr
+    groups = r.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]
+    rows = [line for line in groups.splitlines()[2:] if line.strip()]
+    assert rows == [
+        "dataset: " + ", ".join(sorted(p.stem for p in (ROOT / "conf" / "dataset").glob("*.yaml")))
+    ]
+    assert r.stdout.startswith("python -m arms is powered by Hydra.")

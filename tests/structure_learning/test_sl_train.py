@@ -1,4 +1,5 @@
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -197,3 +198,37 @@ def test_gpu_trainer_runs_one_batch(data_dir, tmp_path):
     assert objects["trainer"].strategy.root_device.type == "cuda"
     assert next(objects["module"].parameters()).is_cuda
     assert 0.0 <= metrics["test"]["f1"] <= 1.0 and (tmp_path / "predictions.h5").is_file()
+
+
+def test_a_run_prints_one_line_per_epoch_unless_stdout_is_a_terminal(make_cfg, capsys, monkeypatch):
+    from structure_learning import training
+
+    common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
+    _, objects = train(make_cfg("lstm_baseline", *common, "trainer.check_val_every_n_epoch=2"))
+    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith("epoch ")]
+    number = r"\d\.\d{4}"
+    assert [x.split(":")[0] for x in lines] == ["epoch 0", "epoch 1", "epoch 2"]
+    assert re.fullmatch(rf"epoch 0: train loss {number}, val F1 -, val AP -, \d+\.\d s", lines[0])
+    assert re.fullmatch(
+        rf"epoch 1: train loss {number}, val F1 {number}, val AP {number}, .*", lines[1]
+    )
+    assert objects["trainer"].progress_bar_callback is None
+    monkeypatch.setattr(training, "_is_terminal", lambda: True)
+    _, objects = train(make_cfg("lstm_baseline", *common, out="tty"))
+    assert objects["trainer"].progress_bar_callback is not None
+    assert not [x for x in capsys.readouterr().out.splitlines() if x.startswith("epoch ")]
+
+
+def test_help_lists_the_trainer_groups_only():
+    proc = subprocess.run(
+        [sys.executable, "train.py", "--help"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    groups = proc.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]
+    listed = [line.split(":")[0] for line in groups.splitlines()[2:] if line.strip()]
+    # the groups of train.yaml's defaults list, and no others (not the generator's dataset/)
+    defaults = OmegaConf.load(CONF_DIR / "train.yaml").defaults
+    own = [next(iter(d)).removeprefix("optional ") for d in defaults if not isinstance(d, str)]
+    assert sorted(listed) == sorted(own) and "dataset" not in listed
+    models = sorted(p.stem for p in (CONF_DIR / "model").glob("*.yaml"))
+    assert "model: " + ", ".join(models) in groups
