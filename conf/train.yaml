@@ -52,11 +52,14 @@ features:
   # are computed from every frame first. Cheaper, and the LSTMs learn sooner (docs/results.md,
   # "Reproducing the thesis"); features.stride=1 gives the thesis' full-rate input
   stride: 8
-  # episode: one min-max range over all keypoints and both coordinates of an episode, so a
-  # link keeps its length and a pair its distance relative to the object (per-signal scaling
-  # of each keypoint coordinate bends every link: the pair models learnt next to nothing)
-  scaling: episode   # episode | signal (each keypoint coordinate on its own) | none
+  # dataset: one min-max range of each signal over all training keypoints, frames and both
+  # coordinates (fitted on the training part, kept in fitted_ranges and in checkpoints), so a
+  # pair's distance keeps its metric scale: a link is as long in a 5-link arm as in a 3-link
+  # one. episode: one range per episode (keeps the geometry, not the scale). signal: each
+  # keypoint coordinate on its own (bends every link: the pair models learnt next to nothing)
+  scaling: dataset   # dataset | episode | signal | none
   range: [-1.0, 1.0] # (min, max) of the scaled signals, thesis eq. 3.2: centred on zero
+  fitted_ranges: null  # scaling=dataset: {xy, jerk, psd: [min, max]}; null: fit on train
   cache: memory      # memory | file (an .npz next to the dataset) | none
 
 loader:

@@ -5,10 +5,13 @@
 
 `jerk` is `numpy.gradient` along time (central differences inside, one-sided at the ends; the
 thesis' eq. 4.1-4.3), applied `jerk_order` times. `psd` is `scipy.signal.welch` of the x-y
-positions along time. Every signal is min-max scaled to [0, 1] (thesis eq. 3.1-3.2): per
-signal (each keypoint coordinate on its own, the default) or per episode (one range over all
-keypoints and both coordinates, which keeps the geometry between keypoints). Padded keypoints
-(NaN in the dataset) get zeros. Everything is vectorised over episodes and keypoints.
+positions along time. Every signal is min-max scaled to `range` (thesis eq. 3.1-3.2; [0, 1]
+by default): per signal (each keypoint coordinate on its own, the dataclass default), per
+episode (one range over all keypoints and both coordinates, which keeps the geometry between
+keypoints), or per dataset (one fixed range of each signal, fitted on the training episodes
+by `fit_ranges` and kept in `fitted_ranges`, which also keeps the metric scale: a link is as
+long in a large arm as in a small one; the trainer's default). Padded keypoints (NaN in the
+dataset) get zeros. Everything is vectorised over episodes and keypoints.
 
 `cached_episode_features` computes a dataset's features once and keeps them in memory, and
 optionally in a `.npz` file next to the dataset, keyed by a hash of the keypoints and the
@@ -31,7 +34,7 @@ from scipy.signal import welch
 log = logging.getLogger(__name__)
 
 FEATURE_NAMES = ("xy", "jerk", "psd")
-SCALINGS = ("signal", "episode", "none")
+SCALINGS = ("dataset", "episode", "signal", "none")
 CACHES = ("memory", "file", "none")
 
 
@@ -43,9 +46,11 @@ class FeatureConfig:
     jerk_order: int = 1  # times numpy.gradient is applied (the thesis applies it once)
     log_psd: bool = False  # log10 of the PSD before scaling
     stride: int = 4  # keep every stride-th frame of xy and jerk (the PSD uses every frame)
-    scaling: str = "signal"  # signal | episode | none
+    scaling: str = "signal"  # signal | episode | dataset | none
     # (min, max) of the scaled signals (thesis eq. 3.2); (-1, 1) centres them on zero
     range: tuple[float, float] = (0.0, 1.0)
+    # scaling=dataset: {"xy", "jerk", "psd": [min, max]} fitted on the training episodes
+    fitted_ranges: dict | None = None
     cache: str = "memory"  # memory | file | none
 
     def __post_init__(self):
@@ -53,6 +58,16 @@ class FeatureConfig:
         if not lo < hi:
             raise ValueError(f"features.range must be [min, max] with min < max, got {self.range}")
         object.__setattr__(self, "range", (lo, hi))
+        if self.fitted_ranges is not None:
+            try:
+                ranges = {k: [float(v[0]), float(v[1])] for k, v in self.fitted_ranges.items()}
+            except (AttributeError, TypeError, IndexError, ValueError):
+                ranges = None
+            if ranges is None or set(ranges) != set(FEATURE_NAMES):
+                raise ValueError(
+                    f"features.fitted_ranges must give [min, max] of each of {FEATURE_NAMES}"
+                )
+            object.__setattr__(self, "fitted_ranges", ranges)
         if self.scaling not in SCALINGS:
             raise ValueError(f"features.scaling must be one of {SCALINGS}, got '{self.scaling}'")
         if self.cache not in CACHES:
@@ -72,10 +87,13 @@ class FeatureConfig:
         """The settings that change the feature values (not where they are cached)."""
         d = dataclasses.asdict(self)
         d.pop("cache")
+        # options at their first values: the key of files cached before them stays the same
         if d["range"] == (0.0, 1.0):
-            d.pop("range")  # the key of files cached before the option existed stays the same
+            d.pop("range")
         else:
             d["range"] = list(d["range"])
+        if d["fitted_ranges"] is None:
+            d.pop("fitted_ranges")
         return d
 
 
@@ -123,16 +141,11 @@ def minmax_scale(
     return np.where(ok, (x - np.where(ok, lo, 0.0)) / np.where(ok, span, 1.0), 0.0)
 
 
-def episode_features(
-    keypoints: np.ndarray, n_keypoints: np.ndarray | None = None, config=None
-) -> dict[str, np.ndarray]:
-    """Features of N episodes at once.
-
-    keypoints: [N, T, K, 2] (NaN in padding); n_keypoints: [N] valid keypoints (default: all
-    keypoints without NaN). Returns float32 arrays {"xy", "jerk": [N, K, T', 2],
-    "psd": [N, K, F, 2]} (T' = ceil(T / stride)), zero at padded keypoints.
-    """
-    config = feature_config(config)
+def _raw_features(
+    keypoints: np.ndarray, n_keypoints: np.ndarray | None, config: FeatureConfig
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Unscaled float64 signals {"xy", "jerk": [N, K, T', 2], "psd": [N, K, F, 2]} (zero at
+    padded keypoints) and the valid-keypoint mask [N, K] of keypoints [N, T, K, 2]."""
     kp = np.asarray(keypoints, dtype=np.float64)
     if kp.ndim != 4 or kp.shape[-1] != 2:
         raise ValueError(f"keypoints must be [N, T, K, 2]; got shape {kp.shape}")
@@ -150,6 +163,42 @@ def episode_features(
     if config.stride > 1:  # after the gradient and the PSD, which want every frame
         raw = {name: x[:, :, :: config.stride] for name, x in raw.items()}
     raw["psd"] = np.log10(psd + 1e-12) if config.log_psd else psd
+    return raw, valid
+
+
+def fit_ranges(keypoints: np.ndarray, n_keypoints: np.ndarray | None, config=None) -> dict:
+    """The min-max ranges of `scaling: dataset`: {"xy", "jerk", "psd": [min, max]} of each
+    signal over every valid keypoint, frame and coordinate of these (training) episodes."""
+    config = feature_config(config)
+    raw, valid = _raw_features(keypoints, n_keypoints, config)
+    mask = valid[:, :, None, None]
+    ranges = {}
+    for name, x in raw.items():
+        where = np.broadcast_to(mask, x.shape)
+        lo = float(np.min(x, where=where, initial=np.inf))
+        hi = float(np.max(x, where=where, initial=-np.inf))
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise ValueError("features.scaling=dataset: no valid keypoints to fit the ranges on")
+        ranges[name] = [lo, hi]
+    return ranges
+
+
+def episode_features(
+    keypoints: np.ndarray, n_keypoints: np.ndarray | None = None, config=None
+) -> dict[str, np.ndarray]:
+    """Features of N episodes at once.
+
+    keypoints: [N, T, K, 2] (NaN in padding); n_keypoints: [N] valid keypoints (default: all
+    keypoints without NaN). Returns float32 arrays {"xy", "jerk": [N, K, T', 2],
+    "psd": [N, K, F, 2]} (T' = ceil(T / stride)), zero at padded keypoints.
+    """
+    config = feature_config(config)
+    if config.scaling == "dataset" and config.fitted_ranges is None:
+        raise ValueError(
+            "features.scaling=dataset needs the ranges fitted on the training episodes "
+            "(features.fitted_ranges, which training fills in and checkpoints carry)"
+        )
+    raw, valid = _raw_features(keypoints, n_keypoints, config)
     out = {}
     mask = valid[:, :, None, None]
     lo, hi = config.range
@@ -158,6 +207,9 @@ def episode_features(
             x = minmax_scale(x, axes=(2,))  # each keypoint coordinate over its sequence
         elif config.scaling == "episode":
             x = minmax_scale(x, axes=(1, 2, 3), where=mask)  # padding out of the range
+        elif config.scaling == "dataset":  # one fixed map: other data may leave [lo, hi]
+            x_min, x_max = config.fitted_ranges[name]
+            x = (x - x_min) / (x_max - x_min) if x_max > x_min else np.zeros_like(x)
         if config.scaling != "none":
             x = x * (hi - lo) + lo
         out[name] = np.where(mask, x, 0.0).astype(np.float32)

@@ -74,7 +74,7 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
     kwargs = dict(
         path=dataset_path(cfg),
         split=str(cfg.data.split),
-        features=OmegaConf.to_container(cfg.features, resolve=True),
+        features=_features(cfg),
         batch_size=int(cfg.model.batch_size),
         eval_batch_size=cfg.model.get("eval_batch_size"),
         num_workers=int(cfg.loader.num_workers),
@@ -100,6 +100,20 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
             group_by_episode=bool(cfg.model.get("group_by_episode", False)),
         )
     return ObjectDataModule(**kwargs)
+
+
+def _features(cfg: DictConfig) -> dict:
+    """cfg.features; a checkpoint to evaluate brings the ranges of `scaling: dataset` fitted on
+    its own training data (the DataModule fits them on the training part otherwise)."""
+    features = OmegaConf.to_container(cfg.features, resolve=True)
+    if cfg.get("checkpoint") and features.get("fitted_ranges") is None:
+        path = Path(to_absolute_path(str(cfg.checkpoint)))
+        if path.is_file():  # a missing file gets its own message later
+            info = _check_checkpoint(path).get("structure_learning")
+            theirs = info.get("features") if isinstance(info, dict) else None
+            if isinstance(theirs, dict) and theirs.get("scaling") == features.get("scaling"):
+                features["fitted_ranges"] = theirs.get("fitted_ranges")
+    return features
 
 
 def _container(node) -> dict | None:
@@ -236,7 +250,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         warmup_epochs=int(m.get("warmup_epochs", 0)),
         pos_weight=_pos_weight(m.get("pos_weight"), dm),
         threshold=float(m.get("threshold", 0.5)),
-        features=OmegaConf.to_container(cfg.features, resolve=True),
+        features=dict(dm.features),  # with the ranges fitted on the training part
         k_max=dm.k_max,
         output_bias=_output_bias(m.get("output_bias"), dm),
     )

@@ -15,5 +15,5 @@ early_stopping:
   _target_: lightning.pytorch.callbacks.EarlyStopping
   monitor: val_f1_ap
   mode: max
-  patience: 10
+  patience: 20
   min_delta: 0.0

@@ -25,6 +25,7 @@ from structure_learning.data.episodes import (
     DataError,
     EpisodeTensors,
     episode_tensors,
+    fit_feature_ranges,
     load_episodes,
     pair_counts,
     pair_triples,
@@ -162,6 +163,7 @@ class EpisodeDataModule(L.LightningDataModule):
         if self.corrupt.active:
             self.episodes = corrupt_episodes(self.episodes, self.parts, self.corrupt)
             log.info("corrupted the keypoints: %s", self.corrupt.describe())
+        self.features = fit_feature_ranges(self.episodes, self.parts, self.features)
         self.tensors = episode_tensors(self.episodes, self.features, self.path)
         self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
         counts = self.pair_counts

@@ -10,7 +10,7 @@ import torch
 
 from arms.schema import SPLIT_PARTS, Episodes, SchemaError, read_episodes
 from structure_learning.corruption import fill_missing
-from structure_learning.features import cached_episode_features, feature_config
+from structure_learning.features import cached_episode_features, feature_config, fit_ranges
 
 #: the command that makes each dataset file, for the missing-file message
 MAKE_COMMAND = {
@@ -83,6 +83,29 @@ def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTens
             np.ascontiguousarray(np.asarray(raw, dtype=np.float32).swapaxes(1, 2))
         ),
     )
+
+
+def fit_feature_ranges(episodes: Episodes, parts: dict[str, np.ndarray], features) -> dict:
+    """`features` with the ranges of `scaling: dataset` fitted on the training part (as they
+    are when the scaling is another, or the ranges are given)."""
+    config = feature_config(features)
+    if config.scaling != "dataset" or config.fitted_ranges is not None:
+        return dict(features or {})
+    train = parts.get("train", np.zeros(0, dtype=np.int64))
+    if len(train) == 0:
+        raise DataError(
+            "this split has no training part to fit the ranges of features.scaling=dataset on; "
+            "it is for checkpoint=<file> runs, whose checkpoint carries them"
+        )
+    n_kp = np.asarray(episodes["n_keypoints"], dtype=np.int64)[train]
+    raw = np.asarray(episodes["keypoints"][train])
+    inside = (np.arange(raw.shape[2])[None, :] < n_kp[:, None])[:, None, :, None]
+    filled = fill_missing(raw, n_kp) if np.isnan(np.where(inside, raw, 0)).any() else raw
+    try:
+        ranges = fit_ranges(filled, n_kp, config)
+    except ValueError as err:
+        raise DataError(str(err)) from None
+    return {**dict(features or {}), "fitted_ranges": ranges}
 
 
 def pair_counts(n_keypoints, parts: dict[str, np.ndarray]) -> dict[str, int]:

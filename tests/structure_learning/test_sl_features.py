@@ -122,6 +122,9 @@ def test_default_scaling_keeps_a_rigid_link_rigid():
         cfg = compose("train", overrides=["features.nperseg=16"])
     config = F.feature_config(dict(cfg.features))
     kp = _rigid_pair_and_free_keypoint()
+    if config.scaling == "dataset":  # fitted on these keypoints, as training fits its part
+        ranges = F.fit_ranges(kp[None], None, config)
+        config = F.feature_config({**dict(cfg.features), "fitted_ranges": ranges})
     xy = F.keypoint_features(kp, config)["xy"]
     assert _distance_cv(xy, 0, 1) < 1e-5 < 0.1 < _distance_cv(xy, 0, 2)
     bent = F.keypoint_features(kp, F.FeatureConfig(nperseg=16, scaling="signal"))["xy"]
@@ -139,3 +142,27 @@ def test_range_sets_the_bounds_of_every_scaled_signal():
     assert np.allclose(centred["xy"], 2 * unit - 1, atol=1e-6)
     with pytest.raises(ValueError, match="range"):
         F.FeatureConfig(range=(1, 0))
+
+
+def test_dataset_scaling_keeps_a_links_length_across_episodes():
+    """One fixed range for every episode: the same link is as long, scaled, in a small scene
+    as in one twice as wide (per-episode scaling makes it half as long in the wide one)."""
+    small = _rigid_pair_and_free_keypoint()
+    wide = small.copy()
+    wide[:, 2] *= 2  # the free keypoint ranges twice as far
+    both = np.stack([small, wide])
+    config = F.FeatureConfig(nperseg=16, stride=1, scaling="dataset", range=(-1, 1))
+    with pytest.raises(ValueError, match="fitted"):
+        F.episode_features(both, None, config)
+    ranges = F.fit_ranges(both, None, config)
+    assert ranges["xy"] == [pytest.approx(both.min()), pytest.approx(both.max())]
+    xy = F.episode_features(
+        both, None, F.FeatureConfig(**{**vars(config), "fitted_ranges": ranges})
+    )["xy"]
+    length = [np.linalg.norm(x[0] - x[1], axis=-1).mean() for x in xy]
+    assert length[0] == pytest.approx(length[1], rel=1e-6)
+    xy = F.episode_features(both, None, F.FeatureConfig(nperseg=16, scaling="episode"))["xy"]
+    length = [np.linalg.norm(x[0] - x[1], axis=-1).mean() for x in xy]
+    assert length[1] < 0.75 * length[0]
+    with pytest.raises(ValueError, match="fitted_ranges"):
+        F.FeatureConfig(scaling="dataset", fitted_ranges={"xy": [0, 1]})
