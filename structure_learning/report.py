@@ -48,6 +48,16 @@ TABLES = (
 )
 
 
+def _shown_path(path: str | Path) -> str:
+    """A run path as the report shows it: relative to the working directory (the repository,
+    where the commands run) when it lies below it, so a report reads the same on any machine."""
+    p = Path(path)
+    try:
+        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return str(p)
+
+
 def thesis_results() -> dict:
     """The thesis' published numbers (percent), shipped as package data."""
     return json.loads(files("structure_learning").joinpath("thesis_results.json").read_text())
@@ -101,8 +111,8 @@ def _cell_json(cell: Cell, spec: TableSpec | None, thesis: dict) -> dict:
         "trainer": cell.trainer,
         "n": len(cell.runs),
         "seeds": cell.seeds,
-        "runs": [str(r.path) for r in cell.runs],
-        "dropped_repeats": [str(p) for p in cell.dropped],
+        "runs": [_shown_path(r.path) for r in cell.runs],
+        "dropped_repeats": [_shown_path(p) for p in cell.dropped],
         "test": {m: cell.stat(m).to_json() for m in TEST_METRICS},
         "per_family_f1": {f: s.to_json() for f, s in cell.per_family_f1().items()},
         "run_time_s": cell.run_time().to_json(),
@@ -322,11 +332,11 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples:
         for c in cells
         if len(c.datasets()) > 1
     ] + figure_notes
-    dropped = [str(p) for c in cells for p in c.dropped]
+    dropped = [_shown_path(p) for c in cells for p in c.dropped]
 
     doc: dict = {
         "generated": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "run_dirs": [str(d) for d in run_dirs],
+        "run_dirs": [_shown_path(d) for d in run_dirs],
         "n_runs": sum(len(c.runs) for c in cells),
         "aggregation": "mean and sample standard deviation (ddof=1) over seeds; std null for n=1",
         "units": "fractions in [0, 1], thesis values included",

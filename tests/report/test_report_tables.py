@@ -115,3 +115,14 @@ def test_report_warns_when_a_cell_mixes_dataset_files(tmp_path: Path):
     assert (
         "- warning: cell transformer/unseen/fixed" in (tmp_path / "out" / "results.md").read_text()
     )
+
+
+def test_report_names_runs_relative_to_where_it_runs(tmp_path: Path, monkeypatch):
+    """results.json names runs as the repository sees them (relative to the working
+    directory), not by absolute paths of the machine that ran them."""
+    write_run(tmp_path / "runs", seed=0, f1=0.8)
+    monkeypatch.chdir(tmp_path)
+    doc = report.build_report([tmp_path / "runs"], tmp_path / "out")
+    cell = _cell(doc, "table_5_2", model="transformer", kinematics="fixed")
+    assert doc["run_dirs"] == ["runs"]
+    assert cell["runs"] and all(r.startswith("runs/") for r in cell["runs"]), cell["runs"]
