@@ -198,6 +198,16 @@ class TrainedPredictor(Predictor):
         """The network reads raw positions only (no per-keypoint features of a fixed T)."""
         return set(self.inputs) <= GEOMETRY_INPUTS
 
+    @property
+    def keeps_units(self) -> bool:
+        """The features are scaled by fixed ranges fitted on the training data
+        (`scaling: dataset`), so positions must come in the units of that data."""
+        from structure_learning.features import feature_config
+
+        if self.geometry_only:
+            return False
+        return feature_config(self.packaged.feature_config).scaling == "dataset"
+
     def windows(self, x: np.ndarray) -> np.ndarray:
         """[T, K, 2] -> [W, n_frames, K, 2]: resampled up, or overlapping windows. A model that
         reads only positions takes a shorter clip as it is: interpolated frames would bend the
@@ -224,7 +234,10 @@ class TrainedPredictor(Predictor):
                         f"model {self.name} handles at most {self.max_keypoints} keypoints; "
                         f"the input has {e.shape[1]}"
                     )
-        windows = [self.windows(normalise(e)) for e in episodes]
+        # a model whose features were scaled by ranges fitted on its training data reads
+        # positions in those units; any other is invariant to the units and reads them centred
+        prepare = (lambda e: e) if self.keeps_units else normalise
+        windows = [self.windows(prepare(e)) for e in episodes]
         out: list[np.ndarray | None] = [None] * len(episodes)
         # windows of one length (all of them, unless the model has no n_frames) form a batch
         by_length: dict[int, list[int]] = {}

@@ -11,6 +11,7 @@ net:
   dense: 32
   dense_layers: 2
   dropout: 0.0
+  shuffle_slots: true  # training puts the neighbours in random slots, so every slot learns
 batch_size: 256
 eval_batch_size: 1024
 # batches of pairs from a few episodes, so each batch embeds few contexts

@@ -33,6 +33,7 @@ class LSTMContextConfig:
     dense: int = 32
     dense_layers: int = 2
     dropout: float = 0.0
+    shuffle_slots: bool = False  # training puts the neighbours in randomly ordered slots
 
 
 class KeypointBranches(nn.Module):
@@ -112,6 +113,10 @@ class LSTMContext(nn.Module):
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
         emb = emb * mask[..., None]
         emb = F.pad(emb, (0, 0, 0, self.config.k_max - k))  # [B, K_max, E]
+        if self.training and self.config.shuffle_slots:
+            # the keypoints of a batch go to random slots: every slot's weights learn, also
+            # those that only objects larger than the training ones fill at test time
+            emb = emb[:, torch.randperm(self.config.k_max, device=xy.device)]
         context = self.neighbours(emb.flatten(1))  # [B, context_dense]
         pair = self.pair(xy, jerk, psd)  # [B, 2 * hidden]
         return self.head(torch.cat([pair, context], -1)).squeeze(-1)

@@ -41,7 +41,7 @@ TINY = {
 }
 
 
-def make_packaged(path, name="transformer", n_frames=64, seed=0):
+def make_packaged(path, name="transformer", n_frames=64, seed=0, features=None):
     """A randomly initialised model of the registry, saved as a packaged model file."""
     import torch
 
@@ -53,7 +53,7 @@ def make_packaged(path, name="transformer", n_frames=64, seed=0):
     packaged = PackagedModel(
         model=name,
         model_kwargs=TINY[name],
-        feature_config={"nperseg": 16},
+        feature_config=features or {"nperseg": 16},
         state_dict=net.state_dict(),
         input={"n_frames": n_frames, "k_max": TINY[name].get("k_max")},
         train_command=f"python train.py model={name}",

@@ -181,3 +181,31 @@ def test_a_model_without_a_training_length_takes_any_length(tmp_path):
     probs = predictor.probabilities(eps)
     assert [p.shape for p in probs] == [(4, 4), (5, 5), (3, 3)]
     np.testing.assert_allclose(probs[1], predictor.probabilities([eps[1]])[0], atol=1e-5)
+
+
+def test_a_model_of_fitted_ranges_reads_positions_in_its_training_units(tmp_path):
+    """`scaling: dataset` maps positions by the ranges fitted on the training data, so predict
+    hands such a model the positions as they are (no centring and unit spread), and its
+    probabilities are those of the training pipeline's features; a model of per-episode
+    scaling is invariant to the units and reads them normalised."""
+    import torch
+
+    from structure_learning.features import episode_features, fit_ranges
+    from structure_learning.models import build_model
+
+    kp = chain(3, t=64, seed=3) * 0.5 + 2.0  # metres, off the origin
+    config = {"nperseg": 16, "scaling": "dataset", "range": [-1.0, 1.0]}
+    config["fitted_ranges"] = fit_ranges(np.stack([chain(4, t=64, seed=4)]), None, config)
+    path = make_packaged(tmp_path / "d.pt", "lstm_freq_jerk", features=config)
+    predictor = load_predictor(checkpoint=path)
+    assert predictor.keeps_units
+    probs = predictor.probabilities([kp])[0]
+    torch.manual_seed(0)  # make_packaged's weights
+    net = build_model("lstm_freq_jerk", **TINY["lstm_freq_jerk"]).eval()
+    feats = episode_features(kp[None], None, config)
+    pair = [torch.from_numpy(feats[name][0][[0, 1]][None]) for name in ("xy", "jerk", "psd")]
+    with torch.no_grad():
+        p01 = torch.sigmoid(net(*pair)).item()
+    assert probs[0, 1] == pytest.approx(p01, abs=1e-5)
+    episode = load_predictor(checkpoint=make_packaged(tmp_path / "e.pt", "lstm_freq_jerk"))
+    assert not episode.keeps_units

@@ -84,6 +84,25 @@ def test_lstm_context_ignores_masked_neighbours():
     assert not torch.allclose(out[1], ref[1])  # ... but a neighbour of the second pair
 
 
+@pytest.mark.parametrize("shuffle", [True, False])
+def test_lstm_context_trains_every_neighbour_slot_with_shuffled_slots(shuffle):
+    """Objects of 6 keypoints fill 6 of the 8 slots. With shuffle_slots (the default of
+    conf/model/lstm_context.yaml) training reaches the weights of all 8, which larger objects
+    at test time fill; without it slots 6 and 7 never learn (unseen topologies: issue 12)."""
+    torch.manual_seed(0)
+    net = build_model("lstm_context", hidden=8, k_max=8, context_hidden=4, shuffle_slots=shuffle)
+    net.train()
+    x = _pair_inputs()
+    for _ in range(10):  # ten training batches
+        net(*(x[k] for k in MODEL_INPUTS["lstm_context"])).sum().backward()
+    weight = net.neighbours[0].weight.grad.reshape(-1, 8, net.keypoint.out_features)
+    learnt = weight.abs().sum(dim=(0, 2)) > 0  # [K_max]
+    assert learnt.tolist() == [True] * 8 if shuffle else [True] * 6 + [False] * 2
+    net.eval()  # evaluation puts the keypoints in their own slots: no randomness
+    a = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+    assert torch.equal(a, net(*(x[k] for k in MODEL_INPUTS["lstm_context"])))
+
+
 def _object_inputs(k=K, n_valid=(4, 6, 5)):
     g = torch.Generator().manual_seed(1)
     mask = torch.arange(k)[None, :] < torch.tensor(n_valid)[:, None]
