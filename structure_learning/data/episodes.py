@@ -59,17 +59,26 @@ class EpisodeTensors:
         return int(self.xy.shape[1])
 
 
+def _gaps_filled(keypoints: np.ndarray, n_keypoints: np.ndarray) -> np.ndarray:
+    """keypoints [N, T, K, 2] with NaN gaps inside the valid keypoints interpolated in time
+    (the array itself where there are none)."""
+    inside = (np.arange(keypoints.shape[2])[None, :] < n_keypoints[:, None])[:, None, :, None]
+    if np.isnan(np.where(inside, keypoints, 0)).any():
+        return fill_missing(keypoints, n_keypoints)
+    return keypoints
+
+
 def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTensors:
     """Features of every episode (computed once, cached by content and config) as tensors."""
     n_kp = np.asarray(episodes["n_keypoints"], dtype=np.int64)
     raw = episodes["keypoints"]
     k = raw.shape[2]
-    inside = (np.arange(k)[None, :] < n_kp[:, None])[:, None, :, None]  # valid keypoints
     try:
         # missing positions (NaN inside the valid keypoints) stay NaN in `keypoints`; the
         # features are computed from a copy with the gaps interpolated in time
-        filled = fill_missing(raw, n_kp) if np.isnan(np.where(inside, raw, 0)).any() else raw
-        feats = cached_episode_features(filled, n_kp, feature_config(features), path)
+        feats = cached_episode_features(
+            _gaps_filled(raw, n_kp), n_kp, feature_config(features), path
+        )
     except ValueError as err:
         raise DataError(str(err)) from None
     return EpisodeTensors(
@@ -98,11 +107,8 @@ def fit_feature_ranges(episodes: Episodes, parts: dict[str, np.ndarray], feature
             "it is for checkpoint=<file> runs, whose checkpoint carries them"
         )
     n_kp = np.asarray(episodes["n_keypoints"], dtype=np.int64)[train]
-    raw = np.asarray(episodes["keypoints"][train])
-    inside = (np.arange(raw.shape[2])[None, :] < n_kp[:, None])[:, None, :, None]
-    filled = fill_missing(raw, n_kp) if np.isnan(np.where(inside, raw, 0)).any() else raw
     try:
-        ranges = fit_ranges(filled, n_kp, config)
+        ranges = fit_ranges(_gaps_filled(episodes["keypoints"][train], n_kp), n_kp, config)
     except ValueError as err:
         raise DataError(str(err)) from None
     return {**dict(features or {}), "fitted_ranges": ranges}
