@@ -113,7 +113,8 @@ def main() -> None:
     for name in ("lightning.pytorch.utilities.rank_zero", "lightning.fabric.utilities.seed"):
         logging.getLogger(name).setLevel(logging.WARNING)
     path = Path(args.data)
-    features = {"nperseg": 58, "stride": 4}  # as conf/train.yaml
+    # as conf/train.yaml
+    features = {"nperseg": 58, "stride": 8, "scaling": "dataset", "range": [-1.0, 1.0]}
     if not path.is_file():
         from structure_learning.synthetic import write_synthetic_datasets
 
