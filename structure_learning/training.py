@@ -67,14 +67,16 @@ def dataset_path(cfg: DictConfig) -> Path:
     return Path(to_absolute_path(str(cfg.paths.data_dir))) / str(cfg.data.file)
 
 
-def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
+def build_datamodule(
+    cfg: DictConfig, ckpt: dict | None = None
+) -> PairDataModule | ObjectDataModule:
     name = cfg.model.name
     if name not in MODEL_LEVEL:
         raise DataError(f"unknown model '{name}'; known models: {', '.join(MODELS)}")
     kwargs = dict(
         path=dataset_path(cfg),
         split=str(cfg.data.split),
-        features=_features(cfg),
+        features=_features(cfg, ckpt),
         batch_size=int(cfg.model.batch_size),
         eval_batch_size=cfg.model.get("eval_batch_size"),
         num_workers=int(cfg.loader.num_workers),
@@ -102,17 +104,16 @@ def build_datamodule(cfg: DictConfig) -> PairDataModule | ObjectDataModule:
     return ObjectDataModule(**kwargs)
 
 
-def _features(cfg: DictConfig) -> dict:
-    """cfg.features; a checkpoint to evaluate brings the ranges of `scaling: dataset` fitted on
-    its own training data (the DataModule fits them on the training part otherwise)."""
+def _features(cfg: DictConfig, ckpt: dict | None) -> dict:
+    """cfg.features; a checkpoint to evaluate (`ckpt`, loaded) brings the ranges of
+    `scaling: dataset` fitted on its own training data (the DataModule fits them on the
+    training part otherwise)."""
     features = OmegaConf.to_container(cfg.features, resolve=True)
-    if cfg.get("checkpoint") and features.get("fitted_ranges") is None:
-        path = Path(to_absolute_path(str(cfg.checkpoint)))
-        if path.is_file():  # a missing file gets its own message later
-            info = _check_checkpoint(path).get("structure_learning")
-            theirs = info.get("features") if isinstance(info, dict) else None
-            if isinstance(theirs, dict) and theirs.get("scaling") == features.get("scaling"):
-                features["fitted_ranges"] = theirs.get("fitted_ranges")
+    if ckpt is not None and features.get("fitted_ranges") is None:
+        info = ckpt.get("structure_learning")
+        theirs = info.get("features") if isinstance(info, dict) else None
+        if isinstance(theirs, dict) and theirs.get("scaling") == features.get("scaling"):
+            features["fitted_ranges"] = theirs.get("fitted_ranges")
     return features
 
 
@@ -228,7 +229,9 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     if cfg.get("threads"):
         torch.set_num_threads(int(cfg.threads))
     out_dir = Path(cfg.paths.output_dir)
-    dm = build_datamodule(cfg)
+    # checkpoint=<file>: loaded once, for its fitted feature ranges and then its weights
+    ckpt = _check_checkpoint(_checkpoint_path(cfg)) if cfg.get("checkpoint") else None
+    dm = build_datamodule(cfg, ckpt)
     dm.setup()  # bad input fails here, before anything is written
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -255,7 +258,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         output_bias=_output_bias(m.get("output_bias"), dm),
     )
     if cfg.get("checkpoint"):
-        return _evaluate_checkpoint(cfg, dm, module, start)
+        return _evaluate_checkpoint(cfg, dm, module, start, ckpt)
     if dm.split == ALL:
         raise DataError(f"split '{ALL}' has no training part; it is for checkpoint=<file> runs")
 
@@ -309,11 +312,14 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     return metrics, objects
 
 
-def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: float):
-    """`checkpoint=<file>`: no training; the test part scored with the checkpoint's weights
-    (model and feature settings must match the command line's)."""
-    path = Path(to_absolute_path(str(cfg.checkpoint)))
-    ckpt = _check_checkpoint(path)
+def _checkpoint_path(cfg: DictConfig) -> Path:
+    return Path(to_absolute_path(str(cfg.checkpoint)))
+
+
+def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: float, ckpt: dict):
+    """`checkpoint=<file>` (`ckpt`, loaded): no training; the test part scored with the
+    checkpoint's weights (model and feature settings must match the command line's)."""
+    path = _checkpoint_path(cfg)
     info = ckpt["structure_learning"]
     mine = module.hparams
     for key, theirs, ours in [
