@@ -24,6 +24,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from arms.build import BASE_JOINTS
+from arms.camera import VIEW_FIELDS
 from arms.episodes import Episode, Settings, Task, generate, parse_substructure, scene_names
 from arms.families import (
     LINK_TYPES,
@@ -59,8 +60,14 @@ class UserError(ValueError):
 
 
 def content_config(cfg: DictConfig | dict) -> dict:
-    """The part of the config that determines the file's content (stored in attrs['config'])."""
+    """The part of the config that determines the file's content (stored in attrs['config']).
+
+    A camera that is off is left out, so such a file's config is that of a file made before
+    the camera option existed.
+    """
     d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    if not (d.get("camera") or {}).get("enabled", False):
+        d.pop("camera", None)
     return {k: v for k, v in d.items() if k not in RUN_KEYS}
 
 
@@ -111,6 +118,35 @@ def validate(cfg) -> None:
             raise UserError(f"unknown family '{f}' in dataset.families; `python -m arms list`")
     if cfg.get("shard") is not None:
         parse_shard(cfg["shard"])
+    camera_ranges(cfg)
+
+
+def camera_ranges(cfg) -> tuple[tuple[float, float], ...] | None:
+    """The camera's (low, high) ranges in `VIEW_FIELDS` order, or None when it is off."""
+    cam = cfg.get("camera") or {}
+    enabled = cam.get("enabled", False)
+    if not isinstance(enabled, bool):
+        raise UserError(f"camera.enabled={enabled}; use true or false")
+    if not enabled:
+        return None
+    ranges = []
+    for name in VIEW_FIELDS:
+        r = cam.get(name, [0, 360] if name == "azimuth" else [0, 0])
+        try:
+            lo, hi = (float(x) for x in r)
+        except (TypeError, ValueError):
+            raise UserError(f"camera.{name}={r}; give a range [low, high]") from None
+        if hi < lo:
+            raise UserError(f"camera.{name}=[{lo}, {hi}]: high is below low")
+        ranges.append((lo, hi))
+    tilt, _, persp, _ = ranges
+    if tilt[0] < 0 or tilt[1] >= 90:
+        raise UserError(f"camera.tilt={list(tilt)}: tilts must lie in [0, 90) degrees")
+    if persp[0] < 0 or persp[1] >= 1:
+        raise UserError(
+            f"camera.perspective={list(persp)}: it must lie in [0, 1); 0 = orthographic"
+        )
+    return tuple(ranges)
 
 
 def parse_shard(text) -> tuple[int, int]:
@@ -170,6 +206,7 @@ def settings(cfg) -> Settings:
         free_base=free,
         base_amplitude=amp,
         base_yaw=yaw,
+        camera=camera_ranges(cfg),
         pad_dofs=NO * nv,
         pad_free=nz,
         pad_sites=NO * ns,
@@ -326,9 +363,17 @@ def pack(episodes: list[Episode], K: int, E: int, T: int) -> dict[str, np.ndarra
         "loop_residual": np.array([e.loop_residual for e in episodes], dtype=np.float32),
         "joint_range_min": np.array([e.joint_range_min for e in episodes], dtype=np.float32),
     }
+    if episodes and episodes[0].camera is not None:  # a config has a camera for all or none
+        dw = episodes[0].keypoints_world.shape[-1]
+        a["keypoints_world"] = np.full((n, T, K, dw), np.nan, dtype=np.float32)
+        a["camera_view"] = np.array([e.camera.as_array() for e in episodes], dtype=np.float64)
+        a["camera_centre"] = np.array([e.camera_centre for e in episodes], dtype=np.float64)
+        a["camera_extent"] = np.array([e.camera_extent for e in episodes], dtype=np.float64)
     for i, e in enumerate(episodes):
         k, m = e.keypoints.shape[1], len(e.links)
         a["keypoints"][i, :, :k] = e.keypoints
+        if e.camera is not None:
+            a["keypoints_world"][i, :, :k] = e.keypoints_world
         a["adjacency"][i, :k, :k] = e.adjacency
         a["n_keypoints"][i] = k
         a["object_id"][i, :k] = e.object_id
@@ -367,14 +412,19 @@ def file_attrs(cfg) -> dict[str, str]:
             "n_links": fam.n_links,
             "keypoints": {e: fam.n_keypoints(e) for e in fam.end_effectors},
         }
-    return {
+    attrs = {
         "config": yaml.safe_dump(content_config(cfg), sort_keys=True),
         "versions": yaml.safe_dump(versions(), sort_keys=True),
         "families": yaml.safe_dump(fams, sort_keys=True),
         "setting": str(ds["name"]),
         "link_types": yaml.safe_dump(list(LINK_TYPES)),
         "fps": float(cfg["fps"]),
+        "dim": 2,  # coordinates per keypoint in `keypoints`
+        "motion": "planar",
     }
+    if camera_ranges(cfg) is not None:
+        attrs["camera_view_fields"] = yaml.safe_dump(list(VIEW_FIELDS))
+    return attrs
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from arms.build import SceneModel, ScenePool
+from arms.camera import CameraView, project, sample_view, scene_frame
 from arms.families import Blueprint, blueprint, draw_dimensions, get_family
 from arms.motion import base_path, motion, slide_schedule
 from arms.tracking import TrackingProblem, track
@@ -48,6 +49,8 @@ class Settings:
     free_base: bool = False  # bases move in the plane along a path of their own
     base_amplitude: float = 0.3  # free base: largest distance from its start, of the reach
     base_yaw: float = 0.5  # free base: largest turn from its start yaw (rad)
+    #: camera ranges (tilt, azimuth, perspective, roll), each (low, high); None: no camera
+    camera: tuple[tuple[float, float], ...] | None = None
     max_attempts: int = 30
     pad_dofs: int = 16  # per scene
     pad_free: int = 10  # per arm
@@ -81,6 +84,11 @@ class Episode:
     loop_residual: float  # metres, largest loop-closure gap
     joint_range_min: float  # radians, smallest range over the hinges
     attempts: int
+    # with a camera: `keypoints` are its image coordinates [T, K, 2], these the scene's
+    keypoints_world: np.ndarray | None = None  # [T, K, 2 or 3] float64
+    camera: CameraView | None = None
+    camera_centre: np.ndarray | None = None  # [3], the image origin
+    camera_extent: float | None = None  # the scene's size; distance = extent / perspective
 
     @property
     def adjacency(self) -> np.ndarray:
@@ -278,10 +286,17 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
     perm = np.random.default_rng([dr.task.seed, 1]).permutation(K) if st.permute else np.arange(K)
     inv = np.argsort(perm)
     new_links = np.sort(inv[links_a], axis=1)
+    world = keypoints[:, perm]
+    view = centre = extent = None
+    observed = world
+    if st.camera is not None:  # its own stream: the scene is the one made without a camera
+        view = sample_view(np.random.default_rng([dr.task.seed, 2]), *st.camera)
+        centre, extent = scene_frame(world)
+        observed = project(world, view, centre, extent)
     return Episode(
         index=dr.task.index,
         seed=dr.task.seed,
-        keypoints=keypoints[:, perm],
+        keypoints=observed,
         links=new_links,
         link_type=np.asarray(types, dtype=np.int8),
         link_length=length,
@@ -293,6 +308,10 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
         loop_residual=loop_res,
         joint_range_min=jr_min,
         attempts=dr.attempt + 1,
+        keypoints_world=None if view is None else world,
+        camera=view,
+        camera_centre=centre,
+        camera_extent=extent,
     )
 
 

@@ -2,7 +2,9 @@
 
 MuJoCo's renderer draws the scene (MUJOCO_GL=osmesa on a CPU, egl on a GPU) with a sphere per
 keypoint and a capsule per link added to the scene; where no GL context can be made, a
-matplotlib drawing of the same keypoints and links stands in.
+matplotlib drawing of the same keypoints and links stands in. An episode seen by a camera is
+drawn through that camera (`arms.camera.mujoco_camera`: the tilted floor shows the view), its
+markers at the scene's own coordinates; spatial arms without a camera through `SPATIAL_VIEW`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,11 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import h5py  # noqa: E402
 import numpy as np  # noqa: E402
+
+from arms.camera import CameraView, mujoco_camera, project, scene_frame  # noqa: E402
+
+#: how spatial arms without a camera are drawn: from above and aside, a little perspective
+SPATIAL_VIEW = CameraView(tilt=55.0, azimuth=20.0, perspective=0.2)
 
 COLOURS = np.array(
     [
@@ -47,13 +54,51 @@ def load_episode(path: str | os.PathLike, index: int) -> dict:
         links = f["links"][index]
         names = [f[s][index] for s in ("structure", "substructure")]
         fps = float(f.attrs.get("fps", 50.0))
-        return {
-            "keypoints": f["keypoints"][index][:, :k].astype(np.float64),
+        kp = f["keypoints"][index][:, :k].astype(np.float64)
+        ep = {
+            "keypoints": kp,  # what is drawn in the plane of the picture [T, k, 2]
+            "world": kp,  # where the markers go [T, k, 2 or 3]
+            "camera": None,  # (view, centre, extent) or None: the frontal top view
             "links": links[links[:, 0] >= 0].astype(int),
             "object_id": f["object_id"][index][:k].astype(int),
             "title": "/".join(s.decode() if isinstance(s, bytes) else str(s) for s in names),
             "fps": fps,
         }
+        if "camera_view" in f:
+            ep["world"] = f["keypoints_world"][index][:, :k].astype(np.float64)
+            ep["camera"] = (
+                CameraView.from_array(f["camera_view"][index]),
+                f["camera_centre"][index],
+                float(f["camera_extent"][index]),
+            )
+        elif kp.shape[-1] == 3:  # spatial, no camera: a fixed oblique view
+            centre, extent = scene_frame(kp)
+            ep["camera"] = (SPATIAL_VIEW, centre, extent)
+            ep["keypoints"] = project(kp, SPATIAL_VIEW, centre, extent)
+        return ep
+
+
+def _camera_model(ep: dict):
+    """The scene template with the episode's camera (named 'view') and the floor below it."""
+    import mujoco
+
+    from arms.build import TEMPLATE
+
+    view, centre, extent = ep["camera"]
+    spec = mujoco.MjSpec.from_file(str(TEMPLATE))
+    cam = mujoco_camera(view, centre, extent)
+    spec.worldbody.add_camera(
+        name="view",
+        pos=cam["pos"],
+        xyaxes=cam["xyaxes"],
+        fovy=cam["fovy"],
+        proj=getattr(mujoco.mjtProjection, f"mjPROJ_{cam['projection'].upper()}"),
+    )
+    world = ep["world"]
+    if world.shape[-1] == 3:  # spatial: keep the floor under the lowest keypoint
+        floor = next(g for g in spec.geoms if g.name == "floor")
+        floor.pos = [0.0, 0.0, float(np.nanmin(world[..., 2])) - 0.05]
+    return spec.compile()
 
 
 def _frames_mujoco(ep: dict, times: list[int], size: int) -> list[np.ndarray]:
@@ -61,23 +106,32 @@ def _frames_mujoco(ep: dict, times: list[int], size: int) -> list[np.ndarray]:
 
     from arms.build import TEMPLATE
 
-    model = mujoco.MjModel.from_xml_path(str(TEMPLATE))
+    if ep["camera"] is None:
+        model = mujoco.MjModel.from_xml_path(str(TEMPLATE))
+        kp = ep["keypoints"]
+        lo, hi = np.nanmin(kp, axis=(0, 1)), np.nanmax(kp, axis=(0, 1))
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = [*(0.5 * (lo + hi)), 0.0]
+        cam.distance = 1.1 * float(np.max(hi - lo)) / (2 * np.tan(np.radians(45) / 2)) + 0.3
+        cam.elevation, cam.azimuth = -90.0, 90.0
+        scale = max(float(np.max(hi - lo)), 0.5)  # marker sizes follow the scene's extent
+    else:
+        model = _camera_model(ep)
+        cam = "view"
+        scale = max(ep["camera"][2], 0.5)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    kp = ep["keypoints"]
-    lo, hi = np.nanmin(kp, axis=(0, 1)), np.nanmax(kp, axis=(0, 1))
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = [*(0.5 * (lo + hi)), 0.0]
-    cam.distance = 1.1 * float(np.max(hi - lo)) / (2 * np.tan(np.radians(45) / 2)) + 0.3
-    cam.elevation, cam.azimuth = -90.0, 90.0
-    scale = max(float(np.max(hi - lo)), 0.5)  # marker sizes follow the scene's extent
+    world = ep["world"]
+    if world.shape[-1] == 2:  # planar: markers just above the plane
+        world = np.concatenate([world, np.zeros(world.shape[:-1] + (1,))], axis=-1)
+    lift = np.array([0.0, 0.0, 0.01])
     frames = []
     with mujoco.Renderer(model, size, size) as r:
         for t in times:
             r.update_scene(data, cam)
             scn = r.scene
-            p = kp[t]
+            p = world[t] + lift
             for a, b in ep["links"]:
                 if scn.ngeom >= scn.maxgeom:
                     break
@@ -94,8 +148,8 @@ def _frames_mujoco(ep: dict, times: list[int], size: int) -> list[np.ndarray]:
                     g,
                     mujoco.mjtGeom.mjGEOM_CAPSULE,
                     0.005 * scale,
-                    np.r_[p[a], 0.01],
-                    np.r_[p[b], 0.01],
+                    p[a],
+                    p[b],
                 )
                 scn.ngeom += 1
             for i, q in enumerate(p):
@@ -106,7 +160,7 @@ def _frames_mujoco(ep: dict, times: list[int], size: int) -> list[np.ndarray]:
                     scn.geoms[scn.ngeom],
                     mujoco.mjtGeom.mjGEOM_SPHERE,
                     np.array([0.012 * scale, 0, 0]),
-                    np.r_[q, 0.02],
+                    q + lift,
                     np.eye(3).ravel(),
                     rgba,
                 )

@@ -2,7 +2,8 @@
 
 One file per setting. N episodes, T frames, K_max keypoints, E_max links:
 
-    keypoints     float32 [N, T, K_max, 2]  x, y per frame; NaN in padding
+    keypoints     float32 [N, T, K_max, D]  D = attrs['dim']: x, y (planar world or camera
+                                            image), x, y, z (spatial world); NaN in padding
     adjacency     uint8   [N, K_max, K_max] symmetric, zero diagonal, zero padding
     n_keypoints   int16   [N]
     object_id     int16   [N, K_max]        -1 in padding
@@ -13,7 +14,15 @@ One file per setting. N episodes, T frames, K_max keypoints, E_max links:
     link_length   float32 [N, T, E_max]     NaN in padding
     seed          int64   [N]               per-episode seed
     splits/<split>/<train|val|test>  int64 [*]  episode indices
-    attrs: schema_version, config (YAML), versions (YAML)
+    attrs: schema_version, config (YAML), versions (YAML), dim (2 or 3), motion
+           ('planar' or 'spatial')
+
+With a camera (docs/dataset.md), `keypoints` are its image coordinates (D = 2) and beside them:
+
+    keypoints_world  float32 [N, T, K_max, Dw]  the scene's coordinates (Dw = 2 planar, 3 spatial)
+    camera_view      float64 [N, 4]             tilt, azimuth, perspective, roll (arms.camera)
+    camera_centre    float64 [N, 3]             the point the camera looks at (image origin)
+    camera_extent    float64 [N]                the scene's size (distance = extent / perspective)
 
 The generator also writes (extra arrays, read like the others; see docs/dataset.md):
 
@@ -35,7 +44,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: versions this code reads; version 1 (before cameras and spatial arms) is version 2 with
+#: planar world keypoints, dim 2
+READABLE_VERSIONS = (1, 2)
 
 #: name -> (dtype, number of dimensions); extra datasets in a file are allowed.
 ARRAYS: dict[str, tuple[str, int]] = {
@@ -157,10 +169,10 @@ def read_episodes(path: str | os.PathLike) -> Episodes:
         version = f.attrs.get("schema_version")
         if version is None:
             raise SchemaError(f"{path} has no schema_version; it is not an arms dataset")
-        if int(version) != SCHEMA_VERSION:
+        if int(version) not in READABLE_VERSIONS:
             raise SchemaError(
-                f"{path} has schema_version {int(version)}; this code reads version "
-                f"{SCHEMA_VERSION}: regenerate it with `make dataset`"
+                f"{path} has schema_version {int(version)}; this code reads versions "
+                f"{', '.join(map(str, READABLE_VERSIONS))}: regenerate it with `make dataset`"
             )
         arrays: dict[str, np.ndarray] = {}
         for name in f:
@@ -174,5 +186,12 @@ def read_episodes(path: str | os.PathLike) -> Episodes:
             s: {p: f[f"splits/{s}/{p}"][()] for p in f[f"splits/{s}"]} for s in f.get("splits", {})
         }
         attrs = dict(f.attrs)
+    attrs.setdefault("dim", 2)  # version 1 files: planar, world x-y
+    attrs.setdefault("motion", "planar")
     _check_arrays(arrays)
+    if arrays["keypoints"].shape[-1] != int(attrs["dim"]):
+        raise SchemaError(
+            f"{path}: keypoints have {arrays['keypoints'].shape[-1]} coordinates but attrs "
+            f"dim={int(attrs['dim'])}; regenerate it with `python -m arms`"
+        )
     return Episodes(arrays=arrays, splits=splits, attrs=attrs)

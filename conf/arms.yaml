@@ -3,6 +3,7 @@
 # Every key below is a command-line override (e.g. episodes_per_structure=5 T=100 seed=3).
 defaults:
   - dataset: fixed
+  - camera: world           # or camera=tilted; any key: camera.enabled=true camera.tilt=[30,30]
   - _self_
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
@@ -43,7 +44,7 @@ hydra:
       == Configuration groups ==
       Compose your configuration from those groups (group=option)
 
-      ${help_groups:dataset}
+      ${help_groups:dataset,camera}
 
       == Config ==
       Override anything in the config (foo.bar=value)

@@ -153,8 +153,6 @@ def test_mujoco_camera_pose_matches_project(view):
     np.testing.assert_allclose(img, project(pts, view, centre, extent), atol=1e-9)
 
 
-@pytest.mark.skipif(os.environ.get("MUJOCO_GL", "osmesa") not in ("osmesa", "egl", "glfw"),
-                    reason="no GL backend")
 @pytest.mark.parametrize("view", VIEWS)
 def test_mujoco_render_shows_the_projected_point(view):
     """A red sphere rendered through `mujoco_camera` lands at `project`'s pixel."""

@@ -58,6 +58,10 @@ BAD = [
     (["no_such_key=1"], "no_such_key"),
     (["free_base=maybe"], "free_base"),
     (["base_motion.amplitude=-1"], "base_motion"),
+    (["camera=tilted", "camera.tilt=[0,95]"], "camera.tilt"),
+    (["camera.enabled=true", "camera.perspective=[0,1.5]"], "camera.perspective"),
+    (["camera.enabled=true", "camera.roll=[10,5]"], "camera.roll"),
+    (["camera=nope"], "camera"),
 ]
 
 
@@ -136,6 +140,7 @@ def test_help_lists_the_generator_groups_only():
     groups = r.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]
     rows = [line for line in groups.splitlines()[2:] if line.strip()]
     assert rows == [
-        "dataset: " + ", ".join(sorted(p.stem for p in (ROOT / "conf" / "dataset").glob("*.yaml")))
+        f"{g}: " + ", ".join(sorted(p.stem for p in (ROOT / "conf" / g).glob("*.yaml")))
+        for g in ("dataset", "camera")
     ]
     assert r.stdout.startswith("python -m arms is powered by Hydra.")
