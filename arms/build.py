@@ -71,8 +71,8 @@ def arm_spec(bp: Blueprint, dynamic: bool, free_base: bool = False) -> mujoco.Mj
             body.add_joint(
                 name=f"{b.name}_{b.slide}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0]
             )
-        if b.hinge:
-            body.add_joint(name=b.hinge, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+        for name, axis in b.hinges:  # about z in planar arms; a ball is three in one point
+            body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(axis))
         # inertia is given, not taken from geoms: a length change then needs no recompile
         body.explicitinertial = True
         body.mass = 0.05

@@ -116,6 +116,8 @@ def validate(cfg) -> None:
     for f in ds["families"]:
         if f not in REGISTRY:
             raise UserError(f"unknown family '{f}' in dataset.families; `python -m arms list`")
+    if len({get_family(f).spatial for f in ds["families"]}) > 1:
+        raise UserError("dataset.families mixes planar and spatial families; use one kind per file")
     if cfg.get("shard") is not None:
         parse_shard(cfg["shard"])
     camera_ranges(cfg)
@@ -203,6 +205,7 @@ def settings(cfg) -> Settings:
         min_joint_range=float(cfg["min_joint_range"]),
         max_ik_error=float(cfg["max_ik_error"]),
         permute=bool(cfg["permute"]),
+        spatial=is_spatial(cfg),
         free_base=free,
         base_amplitude=amp,
         base_yaw=yaw,
@@ -211,6 +214,11 @@ def settings(cfg) -> Settings:
         pad_free=nz,
         pad_sites=NO * ns,
     )
+
+
+def is_spatial(cfg) -> bool:
+    """Whether the config's families are spatial (3-D) arms."""
+    return any(get_family(f).spatial for f in cfg["dataset"]["families"])
 
 
 def pad_sizes(families: list[str], dynamic: bool) -> tuple[int, int, int]:
@@ -347,8 +355,9 @@ def check_unseen(arrays: dict, splits: dict) -> None:
 def pack(episodes: list[Episode], K: int, E: int, T: int) -> dict[str, np.ndarray]:
     """Padded schema arrays of a list of episodes."""
     n = len(episodes)
+    D = episodes[0].keypoints.shape[-1] if episodes else 2  # 2, or 3: spatial, no camera
     a = {
-        "keypoints": np.full((n, T, K, 2), np.nan, dtype=np.float32),
+        "keypoints": np.full((n, T, K, D), np.nan, dtype=np.float32),
         "adjacency": np.zeros((n, K, K), dtype=np.uint8),
         "n_keypoints": np.zeros(n, dtype=np.int16),
         "object_id": np.full((n, K), -1, dtype=np.int16),
@@ -419,8 +428,9 @@ def file_attrs(cfg) -> dict[str, str]:
         "setting": str(ds["name"]),
         "link_types": yaml.safe_dump(list(LINK_TYPES)),
         "fps": float(cfg["fps"]),
-        "dim": 2,  # coordinates per keypoint in `keypoints`
-        "motion": "planar",
+        # coordinates per keypoint in `keypoints`: a camera's image has 2
+        "dim": 3 if is_spatial(cfg) and camera_ranges(cfg) is None else 2,
+        "motion": "spatial" if is_spatial(cfg) else "planar",
     }
     if camera_ranges(cfg) is not None:
         attrs["camera_view_fields"] = yaml.safe_dump(list(VIEW_FIELDS))

@@ -16,7 +16,7 @@ import numpy as np
 from arms.build import SceneModel, ScenePool
 from arms.camera import CameraView, project, sample_view, scene_frame
 from arms.families import Blueprint, blueprint, draw_dimensions, get_family
-from arms.motion import base_path, motion, slide_schedule
+from arms.motion import ELEVATION_MAX, base_path, motion, motion_3d, slide_schedule
 from arms.tracking import TrackingProblem, track
 
 PATH_BAND = (0.25, 0.85)  # end-effector radius, as a fraction of the arm's reach
@@ -46,6 +46,7 @@ class Settings:
     damping: float = 0.03  # lambda, as a fraction of the reach
     nullspace_gain: float = 0.2
     permute: bool = True
+    spatial: bool = False  # 3-D arms: targets and keypoints x, y, z
     free_base: bool = False  # bases move in the plane along a path of their own
     base_amplitude: float = 0.3  # free base: largest distance from its start, of the reach
     base_yaw: float = 0.5  # free base: largest turn from its start yaw (rad)
@@ -186,8 +187,34 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
             spine_slides.append(ds)
             for adr, var in sm.slide_qpos[o]:
                 slides[:, adr] = ds[:, bp.slides.index(var)]
-    # a start posture with the tip well inside the workspace: candidates drawn together, the
-    # tip radius of each from the spine alone (plane geometry), the first that fits is taken
+    if st.spatial:
+        z0 = _start_posture_3d(rng, bps, poses, sm, S, slides[0])
+    else:
+        z0 = _start_posture(rng, st, bps, dims, spine_slides)
+    d.qpos[:] = ((S * z0[..., None]).sum(axis=(0, 1)) + slides[0])[: m.nv]
+    mujoco.mj_kinematics(m, d)
+    D = 3 if st.spatial else 2
+    targets = np.zeros((T, NO, D))
+    posture = np.zeros((T, NO, NZ))
+    path = motion_3d if st.spatial else motion
+    for o, bp in enumerate(bps):
+        tip0 = d.site_xpos[sm.tip_sites[o], :D].copy()
+        nz = len(bp.free_hinges)
+        targets[:, o], posture[:, o, :nz] = path(
+            rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz]
+        )
+    if st.free_base:  # drawn last, so the arms, paths and postures are those of a fixed base
+        for o, bp in enumerate(bps):
+            _drive_base(rng, st, sm.base_qpos[o], poses[o], bp.reach, slides, targets[:, o])
+    dr.bps, dr.poses, dr.scene, dr.S, dr.z0 = bps, poses, sm, S, z0
+    dr.slides, dr.spine_slides, dr.targets, dr.posture = slides, spine_slides, targets, posture
+
+
+def _start_posture(rng, st: Settings, bps, dims, spine_slides) -> np.ndarray:
+    """Free-hinge values [NO, NZ] of a planar start posture with the tip well inside the
+    workspace: candidates drawn together, the tip radius of each from the spine alone (plane
+    geometry), the first that fits is taken."""
+    NO, NZ = len(bps), st.pad_free
     z0 = np.zeros((NO, NZ))
     for o, bp in enumerate(bps):
         free = bp.free_hinges
@@ -202,21 +229,37 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
         r = np.hypot((lengths * np.cos(ang)).sum(axis=1), (lengths * np.sin(ang)).sum(axis=1))
         ok = (r > START_BAND[0] * bp.reach) & (r < START_BAND[1] * bp.reach)
         z0[o, : len(free)] = zc[int(np.argmax(ok))]
-    d.qpos[:] = ((S * z0[..., None]).sum(axis=(0, 1)) + slides[0])[: m.nv]
-    mujoco.mj_kinematics(m, d)
-    targets = np.zeros((T, NO, 2))
-    posture = np.zeros((T, NO, NZ))
+    return z0
+
+
+def _start_posture_3d(rng, bps, poses, sm: SceneModel, S: np.ndarray, q0: np.ndarray):
+    """Free-hinge values [NO, NZ] of a spatial start posture: 32 candidates per arm (every
+    free hinge uniform in +-0.3 rad, the spine hinges in +-1.5 rad, the base yaw in +-pi), the
+    tip distance from the base of each by MuJoCo's forward kinematics; the first within
+    START_BAND of the reach and ELEVATION_MAX of the base's plane is taken."""
+    m, d = sm.model, sm.data
+    NO, NZ = S.shape[0], S.shape[1]
+    z0 = np.zeros((NO, NZ))
     for o, bp in enumerate(bps):
-        tip0 = d.site_xpos[sm.tip_sites[o], :2].copy()
-        nz = len(bp.free_hinges)
-        targets[:, o], posture[:, o, :nz] = motion(
-            rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz]
-        )
-    if st.free_base:  # drawn last, so the arms, paths and postures are those of a fixed base
-        for o, bp in enumerate(bps):
-            _drive_base(rng, st, sm.base_qpos[o], poses[o], bp.reach, slides, targets[:, o])
-    dr.bps, dr.poses, dr.scene, dr.S, dr.z0 = bps, poses, sm, S, z0
-    dr.slides, dr.spine_slides, dr.targets, dr.posture = slides, spine_slides, targets, posture
+        free = bp.free_hinges
+        cand = 32
+        zc = rng.uniform(-0.3, 0.3, size=(cand, len(free)))
+        spine = [i for i, h in enumerate(free) if h[0] == "h" and h[1:].split("_")[0].isdigit()]
+        zc[:, spine] = rng.uniform(-1.5, 1.5, size=(cand, len(spine)))
+        zc[:, free.index("h1")] = rng.uniform(-np.pi, np.pi, size=cand)
+        base = np.r_[poses[o, :2], 0.0]
+        pick = 0
+        for c in range(cand):
+            d.qpos[:] = (S[o, : len(free)] * zc[c][:, None]).sum(axis=0)[: m.nv] + q0[: m.nv]
+            mujoco.mj_kinematics(m, d)
+            rel = d.site_xpos[sm.tip_sites[o]] - base
+            r = float(np.linalg.norm(rel))
+            low = abs(rel[2]) < np.sin(0.8 * ELEVATION_MAX) * r
+            if START_BAND[0] * bp.reach < r < START_BAND[1] * bp.reach and low:
+                pick = c
+                break
+        z0[o, : len(free)] = zc[pick]
+    return z0
 
 
 def _drive_base(
@@ -239,10 +282,17 @@ def _drive_base(
     slides[:, ax] = c * off[:, 0] + s * off[:, 1]  # the slides run along the base's own axes
     slides[:, ay] = -s * off[:, 0] + c * off[:, 1]
     slides[:, ayaw] = off[:, 2]
-    rel = targets - pose[:2]
+    rel = targets[:, :2] - pose[:2]  # (a spatial target's height turns with it unchanged)
     cos_t, sin_t = np.cos(off[:, 2]), np.sin(off[:, 2])
     targets[:, 0] = pose[0] + off[:, 0] + cos_t * rel[:, 0] - sin_t * rel[:, 1]
     targets[:, 1] = pose[1] + off[:, 1] + sin_t * rel[:, 0] + cos_t * rel[:, 1]
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """Lengths of vectors [..., 2 or 3] (hypot for 2, as planar files always had it)."""
+    if v.shape[-1] == 2:
+        return np.hypot(v[..., 0], v[..., 1])
+    return np.sqrt((v * v).sum(axis=-1))
 
 
 def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episode | None:
@@ -253,7 +303,7 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
     ik_err, loop_res, jr_min = 0.0, 0.0, np.inf
     ok = True
     for o, bp in enumerate(bps):
-        pos = rec[:, sm.keypoint_sites[o]]  # [T, k, 2]
+        pos = rec[:, sm.keypoint_sites[o]]  # [T, k, D]
         kp.append(pos)
         links.append(np.asarray(bp.edges) + offset)
         types += bp.edge_types
@@ -261,20 +311,18 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
         spine_cols.append(sum(len(b.edges) for b in bps[:o]) + np.asarray(bp.spine))
         offset += len(bp.keypoints)
         tip = rec[:, sm.tip_sites[o]]
-        err = float(np.max(np.hypot(*(tip - dr.targets[:, o]).T)))
+        err = float(np.max(_norm(tip - dr.targets[:, o])))
         ik_err = max(ik_err, err)
         ok &= err <= st.max_ik_error * bp.reach
         hinges = list(sm.hinge_qpos[o].values())
         rng_ = np.ptp(qrec[:, hinges], axis=0)
         jr_min = min(jr_min, float(rng_.min()))
     for a, c in sm.loop_sites:
-        loop_res = max(loop_res, float(np.max(np.hypot(*(rec[:, a] - rec[:, c]).T))))
+        loop_res = max(loop_res, float(np.max(_norm(rec[:, a] - rec[:, c]))))
     ok &= jr_min >= st.min_joint_range and loop_res <= st.max_loop_residual
     keypoints = np.concatenate(kp, axis=1)
     links_a = np.concatenate(links, axis=0)
-    length = np.hypot(
-        *(keypoints[:, links_a[:, 0]] - keypoints[:, links_a[:, 1]]).transpose(2, 0, 1)
-    )
+    length = _norm(keypoints[:, links_a[:, 0]] - keypoints[:, links_a[:, 1]])
     if st.dynamic:
         for cols in spine_cols:
             ll = length[:, cols]

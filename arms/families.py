@@ -1,10 +1,17 @@
-"""Structure families: declarative descriptions of planar arms, and the blueprints built from them.
+"""Structure families: declarative descriptions of arms, and the blueprints built from them.
 
 A `Family` names a spine of `n_links` serial links (base keypoint j0 ... tip keypoint jn) and the
 features laid on it: parallelogram loops on links, side links at joints, triangulated (truss)
 links. Its sub-structures are the end-effector variants in `END_EFFECTORS`. `blueprint()` turns
 a family, a sub-structure and drawn dimensions into a `Blueprint`: bodies, joints, sites
-(keypoints) and the keypoint graph, in the arm's own frame with every hinge at zero.
+(keypoints) and the keypoint graph, in the arm's own frame with every hinge at zero (the arm
+then lies in its x-y plane).
+
+Planar families hinge every joint about z. Spatial families (`joints`) turn each spine joint
+about its own axis code in `JOINT_AXES`: z (yaw in the arm's plane), y (pitch out of it), x
+(roll about the link) or a ball (three hinges z, y, x through one point, which turn the link
+like a ball joint away from gimbal lock while the tracker keeps angles as its variables);
+their side links and fingers hinge about y, out of the plane.
 
 Adding a family is one `register(Family(...))` call, or one entry under `extra_families` in a
 dataset config (see `family_from_config`).
@@ -24,6 +31,13 @@ END_EFFECTORS = ("tip", "fork", "triangle", "tbar")
 LINK_TYPES = ("arm", "loop", "branch", "truss", "end_effector")
 #: extra keypoints each end effector adds.
 EE_KEYPOINTS = {"tip": 0, "fork": 2, "triangle": 2, "tbar": 3}
+#: hinge axes (in the body's frame) of each joint code; a ball is three hinges in one point
+JOINT_AXES: dict[str, tuple[tuple[float, float, float], ...]] = {
+    "z": ((0.0, 0.0, 1.0),),
+    "y": ((0.0, 1.0, 0.0),),
+    "x": ((1.0, 0.0, 0.0),),
+    "ball": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),
+}
 
 
 @dataclass(frozen=True)
@@ -33,6 +47,8 @@ class Family:
     parallelograms: links (1-based) closed into a parallelogram four-bar by a `connect` equality.
     branches: (joint, count) pairs: `count` hinged side links at spine joint j<joint>.
     trusses: links (1-based) triangulated by an apex keypoint (a rigid triangle when fixed).
+    joints: a `JOINT_AXES` code per spine joint h1..hn (a spatial arm); () = all z (planar).
+    A parallelogram's link needs a one-axis joint (its bar and coupler hinge about that axis).
     """
 
     name: str
@@ -41,6 +57,7 @@ class Family:
     branches: tuple[tuple[int, int], ...] = ()
     trusses: tuple[int, ...] = ()
     end_effectors: tuple[str, ...] = END_EFFECTORS
+    joints: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.n_links < 1:
@@ -54,6 +71,27 @@ class Family:
         for e in self.end_effectors:
             if e not in END_EFFECTORS:
                 raise ValueError(f"family {self.name}: unknown end effector '{e}'")
+        if self.joints and len(self.joints) != self.n_links:
+            raise ValueError(f"family {self.name}: joints needs {self.n_links} codes")
+        for code in self.joints:
+            if code not in JOINT_AXES:
+                raise ValueError(
+                    f"family {self.name}: joint '{code}' is not one of {list(JOINT_AXES)}"
+                )
+        for i in self.parallelograms:
+            if len(JOINT_AXES[self.joint(i)]) != 1:
+                raise ValueError(
+                    f"family {self.name}: parallelogram link {i} needs a hinge, not a ball"
+                )
+
+    @property
+    def spatial(self) -> bool:
+        """True when some joint turns out of the x-y plane (keypoints are then 3-D)."""
+        return any(code != "z" for code in self.joints)
+
+    def joint(self, k: int) -> str:
+        """The joint code of spine joint h<k> (1-based)."""
+        return self.joints[k - 1] if self.joints else "z"
 
     def n_keypoints(self, ee: str) -> int:
         return (
@@ -90,6 +128,16 @@ register(Family("branch5", 5, branches=((2, 1), (4, 1))))
 register(Family("truss5", 5, trusses=(2, 4)))
 for _n in range(6, 13):
     register(Family(f"chain{_n}", _n))
+# Spatial arms: the eight families' graphs with joints about different axes and ball joints
+# (conf/dataset/spatial_fixed.yaml, spatial_dynamic.yaml).
+register(Family("spatial_chain3", 3, joints=("ball", "y", "z")))
+register(Family("spatial_chain4", 4, joints=("z", "y", "x", "y")))
+register(Family("spatial_parallel3", 3, parallelograms=(2,), joints=("ball", "y", "z")))
+register(Family("spatial_parallel4", 4, parallelograms=(3,), joints=("z", "y", "y", "ball")))
+register(Family("spatial_branch3", 3, branches=((1, 1),), joints=("ball", "z", "y")))
+register(Family("spatial_branch4", 4, branches=((2, 2),), joints=("z", "y", "ball", "y")))
+register(Family("spatial_truss4", 4, trusses=(1, 3), joints=("ball", "y", "z", "y")))
+register(Family("spatial_parallel5", 5, parallelograms=(2,), joints=("z", "y", "x", "ball", "y")))
 
 
 def family_from_config(name: str, entry: dict) -> Family:
@@ -101,6 +149,7 @@ def family_from_config(name: str, entry: dict) -> Family:
         branches=tuple((int(j), int(c)) for j, c in entry.get("branches", ())),
         trusses=tuple(int(i) for i in entry.get("trusses", ())),
         end_effectors=tuple(entry.get("end_effectors", END_EFFECTORS)),
+        joints=tuple(str(j) for j in entry.get("joints", ())),
     )
 
 
@@ -118,7 +167,8 @@ def get_family(name: str) -> Family:
 class BodySpec:
     """One rigid body, placed in its parent's frame; joints act at its origin.
 
-    hinge: name of its z-axis hinge (or None); slide: name of the slide variable that moves its
+    hinge: name of its hinge (or None), about `axes[0]`; more axes are more hinges in the same
+    point, named `hinge_1`, `hinge_2` (a ball); slide: name of the slide variable that moves its
     origin along its own x axis (used only for dynamic-length arms).
     """
 
@@ -130,6 +180,14 @@ class BodySpec:
     slide: str | None = None
     sites: dict[str, tuple[float, float]] = field(default_factory=dict)
     segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
+    axes: tuple[tuple[float, float, float], ...] = JOINT_AXES["z"]
+
+    @property
+    def hinges(self) -> list[tuple[str, tuple[float, float, float]]]:
+        """(name, axis) of each hinge of the body, in MuJoCo's order of application."""
+        if not self.hinge:
+            return []
+        return [(self.hinge if k == 0 else f"{self.hinge}_{k}", a) for k, a in enumerate(self.axes)]
 
 
 @dataclass
@@ -157,9 +215,11 @@ class Blueprint:
     reach: float  # sum of the spine link lengths
     edge_types: list[int] = field(default_factory=list)
 
+    spatial: bool = False  # some hinge turns out of the x-y plane
+
     @cached_property
     def hinges(self) -> list[str]:
-        return [b.hinge for b in self.bodies if b.hinge]
+        return [name for b in self.bodies for name, _ in b.hinges]
 
     @cached_property
     def free_hinges(self) -> list[str]:
@@ -254,7 +314,12 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
     for k in range(1, n + 1):
         bodies.append(
             BodySpec(
-                f"l{k}", node[k - 1], (0.0, 0.0), hinge=f"h{k}", segments=[((0, 0), (L[k - 1], 0))]
+                f"l{k}",
+                node[k - 1],
+                (0.0, 0.0),
+                hinge=f"h{k}",
+                segments=[((0, 0), (L[k - 1], 0))],
+                axes=JOINT_AXES[family.joint(k)],
             )
         )
         bodies.append(
@@ -274,9 +339,15 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
         pb = next(b for b in bodies if b.name == parent)
         pb.sites[f"p{i}"] = (ux, uy)
         pb.segments.append(((0.0, 0.0), (ux, uy)))
+        link_axes = JOINT_AXES[family.joint(i)]  # bar and coupler turn with link i
         bodies.append(
             BodySpec(
-                f"bar{i}", parent, (ux, uy), hinge=f"hb{i}", segments=[((0, 0), (L[i - 1], 0))]
+                f"bar{i}",
+                parent,
+                (ux, uy),
+                hinge=f"hb{i}",
+                segments=[((0, 0), (L[i - 1], 0))],
+                axes=link_axes,
             )
         )
         bodies.append(
@@ -290,6 +361,7 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
                 hinge=f"hc{i}",
                 sites={f"cc{i}": (ux, uy)},
                 segments=[((0.0, 0.0), (ux, uy))],
+                axes=link_axes,
             )
         )
         couplings[f"hb{i}"] = {f"h{i}": 1.0}
@@ -301,6 +373,7 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
         edge(f"p{i}", f"c{i}")
         edge(f"j{i}", f"c{i}")
 
+    side_axes = JOINT_AXES["y" if family.spatial else "z"]  # side links and fingers
     kind[0] = "branch"
     for j, c in family.branches:
         for m in range(c):
@@ -316,6 +389,7 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
                     hinge=f"hs{j}_{m}",
                     sites={name: (ls, 0.0)},
                     segments=[((0, 0), (ls, 0))],
+                    axes=side_axes,
                 )
             )
             kp(name)
@@ -333,7 +407,9 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
         edge(f"a{i}", f"j{i}")
 
     kind[0] = "end_effector"
-    _end_effector(bodies, node[n], f"j{n}", ee, dims.ee_size * L[n - 1], dims.ee_angle, kp, edge)
+    _end_effector(
+        bodies, node[n], f"j{n}", ee, dims.ee_size * L[n - 1], dims.ee_angle, kp, edge, side_axes
+    )
 
     return Blueprint(
         family=family.name,
@@ -349,10 +425,11 @@ def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
         slides=[f"s{k}" for k in range(1, n + 1)],
         reach=float(sum(L)),
         edge_types=edge_types,
+        spatial=family.spatial,
     )
 
 
-def _end_effector(bodies, tip_body, tip, ee, size, angle, kp, edge) -> None:
+def _end_effector(bodies, tip_body, tip, ee, size, angle, kp, edge, axes) -> None:
     tb = next(b for b in bodies if b.name == tip_body)
     if ee == "tip":
         return
@@ -368,6 +445,7 @@ def _end_effector(bodies, tip_body, tip, ee, size, angle, kp, edge) -> None:
                     hinge=f"hf{m + 1}",
                     sites={name: (size, 0.0)},
                     segments=[((0, 0), (size, 0))],
+                    axes=axes,
                 )
             )
             kp(name)

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+ELEVATION_MAX = 1.0  # rad: spatial end-effector paths stay within this of the base's plane
+
 
 def _phase(T: int) -> np.ndarray:
     return np.arange(T) / (T - 1)
@@ -63,6 +65,44 @@ def motion(
     path[:, 0] = base[0] + r * np.cos(th)
     path[:, 1] = base[1] + r * np.sin(th)
     return path, z0[None, :] + w[:, 2:]
+
+
+def motion_3d(
+    rng: np.random.Generator,
+    T: int,
+    base: np.ndarray,
+    tip0: np.ndarray,
+    reach: float,
+    band: tuple[float, float],
+    z0: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`motion` in space: the end-effector path [T, 3] and the posture reference [T, nz].
+
+    Spherical about the base (at z = 0), starting at `tip0`: the radius squashed into `band` *
+    reach as in `motion`, the azimuth two slow sines (0.4-0.9 rad, 0.4-1.2 cycles), the
+    elevation two slow sines (0.3-0.6 rad, 0.4-1.2 cycles) passed through a tanh into
+    +-`ELEVATION_MAX` (the path stays off the vertical through the base, where a base that
+    turns about z would have to spin). Posture as in `motion`.
+    """
+    nz = len(z0)
+    amp_lo = np.r_[0.6, 0.4, 0.3, np.full(nz, 0.45)]
+    amp_hi = np.r_[1.4, 0.9, 0.6, np.full(nz, 0.75)]
+    cyc_lo = np.r_[0.5, 0.4, 0.4, np.full(nz, 0.6)]
+    cyc_hi = np.r_[1.5, 1.2, 1.2, np.full(nz, 1.5)]
+    w = _waves(rng, T, (amp_lo, amp_hi), (cyc_lo, cyc_hi), n=2, count=nz + 3)
+    rel = np.asarray(tip0, dtype=float) - np.r_[base[:2], 0.0]
+    r0 = float(np.linalg.norm(rel))
+    th0, el0 = math.atan2(rel[1], rel[0]), math.asin(max(-1.0, min(1.0, rel[2] / max(r0, 1e-12))))
+    lo, hi = band[0] * reach, band[1] * reach
+    x = min(max((r0 - lo) / (hi - lo), 1e-3), 1 - 1e-3)
+    r = lo + (hi - lo) / (1.0 + np.exp(-(math.log(x / (1 - x)) + w[:, 0])))
+    e = min(max(el0 / ELEVATION_MAX, -1 + 1e-3), 1 - 1e-3)
+    th, el = th0 + w[:, 1], ELEVATION_MAX * np.tanh(math.atanh(e) + w[:, 2])
+    path = np.empty((T, 3))
+    path[:, 0] = base[0] + r * np.cos(el) * np.cos(th)
+    path[:, 1] = base[1] + r * np.cos(el) * np.sin(th)
+    path[:, 2] = r * np.sin(el)
+    return path, z0[None, :] + w[:, 3:]
 
 
 def slide_schedule(

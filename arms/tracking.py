@@ -1,5 +1,8 @@
 """Damped-least-squares IK tracking of end-effector paths, for a batch of scenes in lockstep.
 
+Planar arms track x-y targets (D = 2), spatial arms x-y-z targets (D = 3); D is the last axis
+of `targets`.
+
 Per frame and scene: `mj_kinematics`, `mj_comPos`, one `mj_jacSite` per arm tip, one DLS step
 (warm-started from the previous frame) with a null-space term that pulls the free hinges toward
 a moving posture reference, so redundant joints move too. Coupled hinges (parallelograms)
@@ -24,7 +27,7 @@ class TrackingProblem:
 
     S: [B, NO, NZ, NV] hinge value per free variable; z0: [B, NO, NZ]; slides: [T, B, NV]
     prescribed joint values (link slides and free-base joints; 0 at the tracked hinges);
-    targets: [T, B, NO, 2]; posture: [T, B, NO, NZ];
+    targets: [T, B, NO, D] (D = 2 planar, 3 spatial); posture: [T, B, NO, NZ];
     damping: [B, NO] (lambda squared).
     """
 
@@ -49,14 +52,15 @@ def _gathers(p: TrackingProblem):
     """
     T, B, NV = p.slides.shape
     NO, NZ = p.S.shape[1], p.S.shape[2]
+    D = p.targets.shape[-1]
     F = 3 * NV + 1
     zero = B * NO * F - 1  # the last slot of the buffer is never written
     C = 3  # the master and up to two coupled hinges (a parallelogram's bar and coupler)
-    jidx = np.full((B, NO, C, 2, NZ), zero, dtype=np.intp)
+    jidx = np.full((B, NO, C, D, NZ), zero, dtype=np.intp)
     coef = np.zeros((B, NO, C, 1, NZ))
     qsrc = np.zeros((B, NV), dtype=np.intp)
     qcoef = np.zeros((B, NV))
-    sidx = np.full((B, NO, 2, NV), zero, dtype=np.intp)
+    sidx = np.full((B, NO, D, NV), zero, dtype=np.intp)
     nv = np.array([sm.model.nv for sm in p.scenes])
     b, o, k, v = np.nonzero(p.S)  # row-major: the entries of one (b, o, k) are consecutive
     first = np.r_[True, (b[1:] != b[:-1]) | (o[1:] != o[:-1]) | (k[1:] != k[:-1])]
@@ -65,8 +69,8 @@ def _gathers(p: TrackingProblem):
     if len(c) and c.max() >= C:
         raise ValueError("a hinge drives more than two coupled hinges")
     base = (b * NO + o) * F
-    jidx[b, o, c, 0, k] = base + v
-    jidx[b, o, c, 1, k] = base + nv[b] + v
+    for r in range(D):  # row r of mj_jacSite's [3, nv] output
+        jidx[b, o, c, r, k] = base + r * nv[b] + v
     coef[b, o, c, 0, k] = p.S[b, o, k, v]
     qsrc[b, v] = (b * NO + o) * NZ + k
     qcoef[b, v] = p.S[b, o, k, v]
@@ -74,14 +78,15 @@ def _gathers(p: TrackingProblem):
     mb, mv = np.nonzero(moving)
     for oo in range(NO):
         mbase = (mb * NO + oo) * F
-        sidx[mb, oo, 0, mv] = mbase + mv
-        sidx[mb, oo, 1, mv] = mbase + nv[mb] + mv
+        for r in range(D):
+            sidx[mb, oo, r, mv] = mbase + r * nv[mb] + mv
     return jidx, coef, qsrc, qcoef, sidx
 
 
 def track(p: TrackingProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Run the batch; returns site positions [T, B, NS, 2] and qpos [T, B, NV] of every frame."""
+    """Run the batch; returns site positions [T, B, NS, D] and qpos [T, B, NV] of every frame."""
     T, B, NV = p.slides.shape
+    D = p.targets.shape[-1]
     NO, NS = p.S.shape[1], p.n_sites
     F = 3 * NV + 1
     jac = np.zeros((B, NO, F))
@@ -109,9 +114,9 @@ def track(p: TrackingProblem) -> tuple[np.ndarray, np.ndarray]:
                 jv,
             )
         )
-    rec = np.empty((T, B, NS, 2))
+    rec = np.empty((T, B, NS, D))
     qrec = np.empty((T, B, NV))
-    lam_eye = p.damping[..., None, None] * np.eye(2)  # [B, NO, 2, 2]
+    lam_eye = p.damping[..., None, None] * np.eye(D)  # [B, NO, D, D]
     adj_sign = np.array([[1.0, -1.0], [-1.0, 1.0]])  # A[::-1, ::-1] * sign = adjugate of A
     gain = p.gain
     kin, com, jsite = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
@@ -123,19 +128,22 @@ def track(p: TrackingProblem) -> tuple[np.ndarray, np.ndarray]:
             for jo, s in jv:
                 jsite(m, d, jo, None, s)
             xdst[:] = sxpos
-        rec[t] = X[:, :, :2]
+        rec[t] = X[:, :, :D]
         qrec[t] = Q
         if t == T - 1:
             break
-        e = p.targets[t + 1] - X[bidx, tips, :2]  # [B, NO, 2]
+        e = p.targets[t + 1] - X[bidx, tips, :D]  # [B, NO, D]
         if dynamic:  # the slide change of this step moves the tip too: feed it forward
             e -= (jf[sidx] * dslides[t]).sum(-1)
-        Jr = (jf[jidx] * coef).sum(axis=2)  # [B, NO, 2, NZ]
+        Jr = (jf[jidx] * coef).sum(axis=2)  # [B, NO, D, NZ]
         w = gain * (p.posture[t + 1] - z)  # null-space pull toward the posture, [B, NO, NZ]
-        r = e - (Jr * w[:, :, None, :]).sum(-1)  # [B, NO, 2]
+        r = e - (Jr * w[:, :, None, :]).sum(-1)  # [B, NO, D]
         A = (Jr[:, :, :, None, :] * Jr[:, :, None, :, :]).sum(-1) + lam_eye  # J J^T + l^2 I
-        det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
-        y = (A[..., ::-1, ::-1] * adj_sign * r[..., None, :]).sum(-1) / det[..., None]
+        if D == 2:  # the 2x2 inverse by its adjugate, elementwise
+            det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
+            y = (A[..., ::-1, ::-1] * adj_sign * r[..., None, :]).sum(-1) / det[..., None]
+        else:  # one LAPACK solve per matrix: still independent of the batch
+            y = np.linalg.solve(A, r[..., None])[..., 0]
         z += w + (Jr * y[..., None]).sum(-2)  # dz = w + J^T (J J^T + l^2 I)^-1 (e - J w)
         Q[:] = z.reshape(-1)[qsrc] * qcoef + p.slides[t + 1]
     return rec, qrec

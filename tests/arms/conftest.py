@@ -13,5 +13,12 @@ def datasets(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("arms_data")
     return {
         name: make(root / f"{name}.h5", f"dataset={name}")
-        for name in ("fixed", "dynamic", "multi_fixed", "multi_dynamic")
+        for name in (
+            "fixed",
+            "dynamic",
+            "multi_fixed",
+            "multi_dynamic",
+            "spatial_fixed",
+            "spatial_dynamic",
+        )
     }

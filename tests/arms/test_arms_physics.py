@@ -20,7 +20,7 @@ def _lengths(ep, i):
     return np.linalg.norm(p[:, links[:, 0]] - p[:, links[:, 1]], axis=-1)
 
 
-@pytest.mark.parametrize("name", ["fixed", "multi_fixed"])
+@pytest.mark.parametrize("name", ["fixed", "multi_fixed", "spatial_fixed"])
 def test_fixed_links_keep_their_length(datasets, name):
     ep = read_episodes(datasets[name])
     for i in range(len(ep)):
@@ -30,7 +30,7 @@ def test_fixed_links_keep_their_length(datasets, name):
         np.testing.assert_allclose(ep["link_length"][i][:, : ll.shape[1]], ll, rtol=1e-5)
 
 
-@pytest.mark.parametrize("name", ["dynamic", "multi_dynamic"])
+@pytest.mark.parametrize("name", ["dynamic", "multi_dynamic", "spatial_dynamic"])
 def test_dynamic_links_change_but_total_length_is_constant(datasets, name):
     ep = read_episodes(datasets[name])
     arm = LINK_TYPES.index("arm")
@@ -136,7 +136,7 @@ def test_schema_is_complete(datasets):
 
 
 def test_unseen_split_has_no_test_graph_isomorphic_to_a_train_graph(datasets):
-    for name in ("fixed", "multi_dynamic"):
+    for name in ("fixed", "multi_dynamic", "spatial_fixed"):
         ep = read_episodes(datasets[name])
         un = ep.splits["unseen"]
         assert set(ep["n_links"][un["test"]]) == {5}
