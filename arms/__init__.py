@@ -1,4 +1,5 @@
-"""Dataset generator: random planar MJCF arms tracked by IK in MuJoCo, recorded to HDF5."""
+"""Dataset generator: random planar and spatial MJCF arms tracked by IK in MuJoCo, seen in world
+coordinates or through a camera (`arms.camera`), recorded to HDF5."""
 
 from pathlib import Path
 

@@ -138,3 +138,13 @@ def test_a_camera_sees_the_spatial_motion(datasets, tmp_path):
             cam["camera_extent"][i],
         )
         np.testing.assert_allclose(cam["keypoints"][i][:, :k], img, atol=1e-5)
+
+
+def test_render_draws_spatial_arms_in_an_oblique_view(datasets, tmp_path):
+    from arms.render import SPATIAL_VIEW, load_episode, render_episode
+
+    ep = load_episode(datasets["spatial_fixed"], 0)
+    assert ep["camera"][0] == SPATIAL_VIEW and ep["keypoints"].shape[-1] == 2
+    assert ep["world"].shape[-1] == 3
+    out, backend = render_episode(datasets["spatial_fixed"], 0, tmp_path / "s.png", size=64)
+    assert out.exists() and backend in ("mujoco", "matplotlib")
