@@ -1,9 +1,9 @@
 """The Python API: `infer_structure(keypoints, model=..., threshold=...)` -> `StructureResult`.
 
     >>> from structure_learning import infer_structure
-    >>> result = infer_structure(keypoints)            # keypoints [T, K, 2]
+    >>> result = infer_structure(keypoints)            # keypoints [T, K, 2] or [T, K, 3]
     >>> result.adjacency, result.probabilities, result.edges
-    >>> results = infer_structure([ep1, ep2, ep3])     # a list (or [N, T, K, 2]) -> list
+    >>> results = infer_structure([ep1, ep2, ep3])     # a list (or [N, T, K, D]) -> list
 
 Episodes of one shape are run through the model together, so a batch costs far less than the
 same episodes one by one. Input rules and clean-up: `structure_learning.predict`.
@@ -147,7 +147,8 @@ def infer_structure(
 ):
     """Infer which keypoints are linked.
 
-    keypoints: [T, K, 2] for one episode, or a list of them / an array [N, T, K, 2] for many.
+    keypoints: [T, K, 2] (x-y, e.g. image coordinates) or [T, K, 3] (x-y-z) for one episode,
+    or a list of them / an array [N, T, K, D] for many.
     model: a name from `structure-learning models`; None takes the default, the shipped
     `relational` model (`rigidity`, which needs no training, where it is absent).
     checkpoint: a packaged model file instead of `model`. threshold: the probability at which

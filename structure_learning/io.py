@@ -2,13 +2,13 @@
 
 Formats (`--format`, `auto` picks by extension and, for .csv and .h5, by content):
 
-- `npz`: array `keypoints` [T, K, 2], optional `names` [K] (str)
-- `npy`: one array [T, K, 2]
+- `npz`: array `keypoints` [T, K, 2] or [T, K, 3], optional `names` [K] (str)
+- `npy`: one array [T, K, 2] or [T, K, 3]
 - `csv`: long form, one row per frame and keypoint, header `frame,keypoint,x,y` (keypoint by
-  name or by integer index; an optional `individual` column for several tracked individuals;
-  an empty x or y is a missing value)
-- `h5`: HDF5 with dataset `keypoints` [T, K, 2], optional `names`; a dataset file of
-  `python -m arms` ([N, T, K_max, 2]) with `--episode I`
+  name or by integer index; an optional `z` column for 3-D keypoints; an optional
+  `individual` column for several tracked individuals; an empty x, y or z is a missing value)
+- `h5`: HDF5 with dataset `keypoints` [T, K, 2] or [T, K, 3], optional `names`; a dataset
+  file of `python -m arms` ([N, T, K_max, D]) with `--episode I`
 - `dlc`: DeepLabCut predictions (.csv or .h5), single or multi-animal
 - `sleap`: SLEAP analysis HDF5 (.h5) or project (.slp)
 
@@ -40,7 +40,7 @@ class InputError(ValueError):
 class KeypointData:
     """Keypoints read from a file.
 
-    keypoints: float64 [T, K, 2], NaN where a keypoint is missing in a frame.
+    keypoints: float64 [T, K, D] (D = 2, or 3 for x-y-z), NaN where a keypoint is missing.
     names: K keypoint names. object_id: [K] int, which individual / object a keypoint belongs
     to (None for a single one). individuals: the names behind object_id.
     """
@@ -153,7 +153,7 @@ def _pick_episode(kp: np.ndarray, episode: int | None, path: Path) -> np.ndarray
     if kp.ndim == 4:
         if episode is None:
             raise InputError(
-                f"{path} holds {kp.shape[0]} episodes ([N, T, K, 2] = {list(kp.shape)}); "
+                f"{path} holds {kp.shape[0]} episodes ([N, T, K, D] = {list(kp.shape)}); "
                 "pick one with --episode I"
             )
         if not -kp.shape[0] <= episode < kp.shape[0]:
@@ -264,7 +264,9 @@ def _read_csv(path: Path, episode: int | None) -> KeypointData:
     if not body:
         raise InputError(f"{path} has a header but no rows")
     width = len(header)
-    frames, kps, inds, xy = [], [], [], np.empty((len(body), 2))
+    axes = ("x", "y", "z") if "z" in header else ("x", "y")
+    col.update({c: header.index(c) for c in axes})
+    frames, kps, inds, xy = [], [], [], np.empty((len(body), len(axes)))
     for n, r in enumerate(body):
         line = n + 2
         if len(r) < width:
@@ -277,7 +279,7 @@ def _read_csv(path: Path, episode: int | None) -> KeypointData:
             ) from None
         kps.append(r[col["keypoint"]].strip())
         inds.append(r[ind_col].strip() if ind_col is not None else "")
-        for a, c in enumerate(("x", "y")):
+        for a, c in enumerate(axes):
             v = r[col[c]].strip()
             try:
                 xy[n, a] = float(v) if v else np.nan
@@ -290,7 +292,7 @@ def _read_csv(path: Path, episode: int | None) -> KeypointData:
     ind_names = list(dict.fromkeys(inds))
     i_lookup = {n: i for i, n in enumerate(ind_names)}
     i_index = np.asarray([i_lookup[i] for i in inds])
-    arr = np.full((len(frame_ids), len(ind_names), len(kp_names), 2), np.nan)
+    arr = np.full((len(frame_ids), len(ind_names), len(kp_names), len(axes)), np.nan)
     arr[t_index, i_index, k_index] = xy
     return _from_individuals(arr, kp_names, ind_names if ind_col is not None else None, path, "csv")
 
@@ -307,15 +309,15 @@ def _ordered_keypoint_names(kps: list[str]) -> list[str]:
 def _from_individuals(
     arr: np.ndarray, kp_names: list[str], ind_names: list[str] | None, path: Path, fmt: str
 ) -> KeypointData:
-    """[T, I, K, 2] with individual names -> KeypointData with all individuals side by side."""
-    t, n_ind, k, _ = arr.shape
+    """[T, I, K, D] with individual names -> KeypointData with all individuals side by side."""
+    t, n_ind, k, dim = arr.shape
     if ind_names is None or n_ind == 1:
         ind = ind_names if ind_names and ind_names[0] else None
         return KeypointData(arr[:, 0], list(kp_names), str(path), fmt, individuals=ind)
     names = [f"{i}/{n}" for i in ind_names for n in kp_names]
     object_id = np.repeat(np.arange(n_ind), k)
     return KeypointData(
-        arr.reshape(t, n_ind * k, 2), names, str(path), fmt, object_id, list(ind_names)
+        arr.reshape(t, n_ind * k, dim), names, str(path), fmt, object_id, list(ind_names)
     )
 
 

@@ -1,18 +1,19 @@
 """From a user's keypoints to link probabilities: input checks, clean-up, the models that run.
 
-    prepare_keypoints(keypoints [T, K, 2], names) -> (clean [T, K, 2], warnings)
+    prepare_keypoints(keypoints [T, K, D], names) -> (clean [T, K, D], warnings)
     load_predictor(model=NAME | checkpoint=PATH) -> Predictor
-    Predictor.probabilities(list of [T, K, 2]) -> list of [K, K]
+    Predictor.probabilities(list of [T, K, D]) -> list of [K, K]
 
 Input rules (each broken one is an `InputError` with a one-line message):
-shape [T, K, 2] with K >= 2 and T >= MIN_FRAMES (a packaged model may ask for more); finite
+shape [T, K, D] with D = 2 (image or plane x-y) or 3 (x-y-z of a 3-D tracker), K >= 2 and T >= MIN_FRAMES (a packaged model may ask for more); finite
 values or NaN for missing ones; no keypoint missing in every frame. Missing values are filled
 by linear interpolation over time (held at the ends), with a warning that says how many; a
 keypoint that never moves gets a warning that its links cannot be identified. Positions are
 centred and scaled to unit RMS spread, so units, offset and scale do not matter.
 
-Models: `rigidity` and `rigidity_tree` (physics baselines, no training, any T and K) and
-packaged trained models (`structure_learning.checkpoints`). A trained model sees sequences of
+Models: `rigidity` and `rigidity_tree` (physics baselines, no training, any T and K, 2-D or
+3-D) and packaged trained models (those that read positions only, such as `relational`, take
+3-D keypoints as well; the feature models of the thesis read x-y) (`structure_learning.checkpoints`). A trained model sees sequences of
 the length it was trained on: longer inputs are cut into overlapping windows whose
 probabilities are averaged, shorter ones are resampled (linear interpolation) to that length.
 """
@@ -45,7 +46,8 @@ PHYSICS_MODELS = {
 def prepare_keypoints(
     keypoints, names: list[str] | None = None, min_frames: int = MIN_FRAMES
 ) -> tuple[np.ndarray, list[str]]:
-    """Check and clean one episode. keypoints [T, K, 2] -> (float64 [T', K, 2], warnings).
+    """Check and clean one episode. keypoints [T, K, D] -> (float64 [T', K, D], warnings),
+    D = 2 or 3.
 
     T' = T less leading and trailing frames in which every keypoint is missing.
     """
@@ -53,15 +55,15 @@ def prepare_keypoints(
         x = np.array(keypoints, dtype=np.float64)
     except (TypeError, ValueError):
         raise InputError("keypoints are not a numeric array") from None
-    if x.ndim != 3 or x.shape[-1] != 2:
+    if x.ndim != 3 or x.shape[-1] not in (2, 3):
         hint = ""
-        if x.ndim == 4 and x.shape[-1] == 2:
+        if x.ndim == 4 and x.shape[-1] in (2, 3):
             hint = " (this looks like several episodes: pick one, e.g. with --episode I)"
-        elif x.ndim == 3 and x.shape[1] == 2:
-            hint = " (this looks like [T, 2, K]: move the x-y axis last)"
+        elif x.ndim == 3 and x.shape[1] in (2, 3):
+            hint = f" (this looks like [T, {x.shape[1]}, K]: move the coordinate axis last)"
         raise InputError(
-            f"keypoints must have shape [T, K, 2] (frames, keypoints, x-y); got "
-            f"{list(x.shape)}{hint}"
+            f"keypoints must have shape [T, K, 2] or [T, K, 3] (frames, keypoints, x-y or "
+            f"x-y-z); got {list(x.shape)}{hint}"
         )
     t, k, _ = x.shape
     names = [str(i) for i in range(k)] if names is None else list(names)
@@ -99,7 +101,7 @@ def prepare_keypoints(
     if missing.any():
         warnings.append(_fill_missing(x, missing, names))
     motion = np.linalg.norm(x - x.mean(axis=0), axis=2).max(axis=0)  # [K]
-    spread = np.sqrt(np.mean((x - x.mean(axis=(0, 1))) ** 2) * 2)
+    spread = np.sqrt(np.mean((x - x.mean(axis=(0, 1))) ** 2) * x.shape[-1])
     still = np.flatnonzero(motion <= 1e-6 * max(spread, 1e-300))
     for i in still:
         warnings.append(
@@ -128,15 +130,15 @@ def _fill_missing(x: np.ndarray, missing: np.ndarray, names: list[str]) -> str:
 
 
 def normalise(x: np.ndarray) -> np.ndarray:
-    """Centre on the mean position and scale to unit RMS spread: [T, K, 2] -> [T, K, 2]."""
+    """Centre on the mean position and scale to unit RMS spread: [T, K, D] -> [T, K, D]."""
     centred = x - x.mean(axis=(0, 1), keepdims=True)
-    spread = np.sqrt(np.mean(centred**2) * 2)
+    spread = np.sqrt(np.mean(centred**2) * x.shape[-1])
     return centred / spread if spread > 0 else centred
 
 
 @dataclass
 class Predictor:
-    """A model ready to run. probabilities(episodes) takes clean [T, K, 2] arrays."""
+    """A model ready to run. probabilities(episodes) takes clean [T, K, D] arrays."""
 
     name: str
     min_frames: int = MIN_FRAMES
@@ -209,7 +211,7 @@ class TrainedPredictor(Predictor):
         return feature_config(self.packaged.feature_config).scaling == "dataset"
 
     def windows(self, x: np.ndarray) -> np.ndarray:
-        """[T, K, 2] -> [W, n_frames, K, 2]: resampled up, or overlapping windows. A model that
+        """[T, K, D] -> [W, n_frames, K, D]: resampled up, or overlapping windows. A model that
         reads only positions takes a shorter clip as it is: interpolated frames would bend the
         distances of rigid links (a chord is shorter than its arc)."""
         n = self.n_frames
@@ -234,15 +236,20 @@ class TrainedPredictor(Predictor):
                         f"model {self.name} handles at most {self.max_keypoints} keypoints; "
                         f"the input has {e.shape[1]}"
                     )
+        if not self.geometry_only and any(e.shape[-1] != 2 for e in episodes):
+            raise InputError(
+                f"model {self.name} reads x-y keypoints only; 3-D keypoints go to a model that "
+                "reads positions (the default relational, or rigidity)"
+            )
         # a model whose features were scaled by ranges fitted on its training data reads
         # positions in those units; any other is invariant to the units and reads them centred
         prepare = (lambda e: e) if self.keeps_units else normalise
         windows = [self.windows(prepare(e)) for e in episodes]
         out: list[np.ndarray | None] = [None] * len(episodes)
         # windows of one length (all of them, unless the model has no n_frames) form a batch
-        by_length: dict[int, list[int]] = {}
-        for n, w in enumerate(windows):
-            by_length.setdefault(w.shape[1], []).append(n)
+        by_length: dict[tuple[int, int], list[int]] = {}
+        for n, w in enumerate(windows):  # (and of one dimension D)
+            by_length.setdefault((w.shape[1], w.shape[-1]), []).append(n)
         for idx in by_length.values():
             rows = [r for n in idx for r in windows[n]]
             owner = np.repeat(idx, [len(windows[n]) for n in idx])
@@ -256,13 +263,13 @@ class TrainedPredictor(Predictor):
         return out
 
     def _run_rows(self, rows: list[np.ndarray]) -> np.ndarray:
-        """Rows [T, K_r, 2] of one T, padded to a common K -> probabilities [R, K, K]."""
+        """Rows [T, K_r, D] of one T and D, padded to a common K -> probabilities [R, K, K]."""
         import torch
 
         from structure_learning.features import episode_features
 
         k_max = max(r.shape[1] for r in rows)
-        kp = np.full((len(rows), rows[0].shape[0], k_max, 2), np.nan)
+        kp = np.full((len(rows), rows[0].shape[0], k_max, rows[0].shape[-1]), np.nan)
         n_kp = np.array([r.shape[1] for r in rows])
         for r, x in enumerate(rows):
             kp[r, :, : x.shape[1]] = x
@@ -270,7 +277,7 @@ class TrainedPredictor(Predictor):
         if not self.geometry_only:
             feats = episode_features(kp, n_kp, self.packaged.feature_config)
             feats = {k: torch.from_numpy(v).to(self.device) for k, v in feats.items()}
-        # raw positions [R, K, T, 2] for models that read geometry (NaN in padding)
+        # raw positions [R, K, T, D] for models that read geometry (NaN in padding)
         feats["keypoints"] = torch.from_numpy(kp.swapaxes(1, 2).astype(np.float32)).to(self.device)
         valid = torch.from_numpy(np.arange(k_max)[None] < n_kp[:, None]).to(self.device)
         with torch.inference_mode():

@@ -28,9 +28,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from structure_learning.views import rectify_plane
+
 EPS = 1e-6
 DISTANCE_SCALES = ("pair", "local", "scene")
 AGGREGATIONS = ("gated", "mean")
+VIEWS = ("plane", "rectify")
 SUM_SCALE = 4.0  # gated sums are divided by this: about the number of partners a keypoint has
 FEATURE_SCALE = 4.0  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
 
@@ -63,8 +66,16 @@ class RelationalConfig:
     # lags, as fractions of the clip length T, of the linear-prediction residuals of the
     # length d_ij(t) (see `prediction_residual`); () = none, as in the first version
     prediction_lags: tuple[float, ...] = ()
+    # what the model assumes of the view of planar [.., 2] input: "plane", the positions are
+    # the plane of motion (as in the first version); "rectify", a camera may have seen the
+    # plane at a tilt or in perspective, so each scene is first mapped back onto its plane
+    # (structure_learning/views.py: the homography under which the near pairs are most rigid).
+    # 3-D input is used as it is (every feature is invariant to rotations in 3-D).
+    view: str = "plane"
 
     def __post_init__(self) -> None:
+        if self.view not in VIEWS:
+            raise ValueError(f"view must be one of {', '.join(VIEWS)}, not {self.view!r}")
         self.prediction_lags = tuple(float(x) for x in self.prediction_lags)
         if any(not 0.0 < x < 0.5 for x in self.prediction_lags):
             raise ValueError(
@@ -99,7 +110,7 @@ def pair_evidence(
 ) -> torch.Tensor:
     """Invariant features of every keypoint pair.
 
-    keypoints: [B, K, T, 2], NaN where a keypoint is missing in a frame (any units)
+    keypoints: [B, K, T, D] (D = 2 or 3), NaN where a keypoint is missing in a frame (any units)
     mask:      [B, K] bool, True for real keypoints
     returns    [B, K, K, 8 + bands + len(lags)]
     """
@@ -114,7 +125,8 @@ def pair_geometry(
     spacing: str = "linear",
     lags: tuple[float, ...] = (),
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(pair_evidence [B, K, K, 8 + bands + len(lags)], mean distance of every pair [B, K, K]).
+    """(pair_evidence [B, K, K, 8 + bands + len(lags)], mean distance of every pair [B, K, K]),
+    from positions [B, K, T, D] in any dimension D (distances and speeds do not care).
 
     Each unordered pair is computed once. The scene is centred and scaled in float64 and the
     pair differences x_i - x_j taken in float64, so the relative precision of a distance does
@@ -127,7 +139,7 @@ def pair_geometry(
     x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
     w = seen.double()
     # Scene normalisation (translation and scale), over every seen keypoint and frame.
-    centre = (x * w[..., None]).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)[:, None]  # [B, 2]
+    centre = (x * w[..., None]).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)[:, None]  # [B, D]
     x = (x - centre[:, None, None]) * w[..., None]
     scale = ((x**2).sum(-1) * w).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)
     x = x / scale.clamp(min=EPS).sqrt()[:, None, None, None]
@@ -401,8 +413,11 @@ class Relational(nn.Module):
         self.out = nn.Linear(h, 1)
 
     def forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        # keypoints: [B, K, T, 2] raw positions (NaN = missing); mask: [B, K] -> logits [B, K, K]
+        # keypoints: [B, K, T, D] raw positions, D = 2 or 3 (NaN = missing); mask: [B, K]
+        # -> logits [B, K, K]
         k = keypoints.shape[1]
+        if self.config.view == "rectify" and keypoints.shape[-1] == 2:
+            keypoints = rectify_plane(keypoints, mask)
         eye = torch.eye(k, dtype=torch.bool, device=mask.device)
         pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
         evidence, distance = pair_geometry(

@@ -40,7 +40,8 @@ NON_TREE_FACTOR = 0.49
 def distance_cv(keypoints: np.ndarray) -> np.ndarray:
     """Coefficient of variation of every pairwise distance over time.
 
-    keypoints: [T, K, 2] or [N, T, K, 2]. Returns [K, K] or [N, K, K], symmetric, zero
+    keypoints: [T, K, D] or [N, T, K, D], D = 2 (x-y) or 3 (x-y-z). Returns [K, K] or
+    [N, K, K], symmetric, zero
     diagonal; inf where a keypoint has fewer than two valid frames and between two keypoints
     that both stand still.
     """
@@ -48,10 +49,13 @@ def distance_cv(keypoints: np.ndarray) -> np.ndarray:
     single = x.ndim == 3
     if single:
         x = x[None]
-    if x.ndim != 4 or x.shape[-1] != 2:
-        raise ValueError(f"keypoints must be [T, K, 2] or [N, T, K, 2], got {x.shape}")
-    # d: [N, T, K, K]; x and y apart, which keeps the temporaries at [N, T, K, K]
-    d = np.hypot(x[..., :, None, 0] - x[..., None, :, 0], x[..., :, None, 1] - x[..., None, :, 1])
+    if x.ndim != 4 or x.shape[-1] not in (2, 3):
+        raise ValueError(f"keypoints must be [T, K, 2 or 3] or [N, T, K, 2 or 3], got {x.shape}")
+    # d: [N, T, K, K]; one coordinate at a time, which keeps the temporaries at [N, T, K, K]
+    d = np.zeros(x.shape[:-1] + x.shape[-2:-1])
+    for a in range(x.shape[-1]):
+        d += (x[..., :, None, a] - x[..., None, :, a]) ** 2
+    d = np.sqrt(d)
     if np.isnan(d).any():  # padding or missing frames: statistics over valid frames only
         n = (~np.isnan(d)).sum(axis=1)  # [N, K, K]
         with np.errstate(invalid="ignore", divide="ignore"):

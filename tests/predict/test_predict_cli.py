@@ -121,7 +121,7 @@ def _save(tmp_path, x, name="a.npy"):
 
 
 BAD_ARRAYS = {
-    "not [T, K, 2]": (lambda: np.zeros((50, 4, 3)), "shape [T, K, 2]"),
+    "not [T, K, 2 or 3]": (lambda: np.zeros((50, 4, 4)), "shape [T, K, 2] or [T, K, 3]"),
     "K < 2": (lambda: chain(3)[:, :1], "at least 2 keypoints"),
     # the minimum is the model's (20 frames for the default relational, which reads positions
     # only; a model of per-keypoint features needs its Welch segment, 58 frames by default)

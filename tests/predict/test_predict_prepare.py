@@ -12,7 +12,7 @@ from structure_learning.predict import MIN_FRAMES, load_predictor, normalise, pr
     "shape, words",
     [
         ((50, 4), "[T, K, 2]"),
-        ((50, 4, 3), "[T, K, 2]"),
+        ((50, 4, 5), "[T, K, 2] or [T, K, 3]"),
         ((50, 2, 4), "[T, 2, K]"),
         ((3, 50, 4, 2), "several episodes"),
     ],

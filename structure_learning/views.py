@@ -1,0 +1,285 @@
+"""Undo a camera's view of a planar scene: the plane's metric, found from the links themselves.
+
+A camera that films a planar mechanism maps the plane of motion onto the image by one fixed map:
+an affine map for an orthographic camera (a tilted view squeezes one direction), a homography
+with perspective. Link lengths are not kept in the image, but the map is the same for every
+link of the scene and every frame. So there is a rectifying map R (image -> plane, up to a
+similarity) under which the links are rigid again, and it can be found by asking for exactly
+that: among the pairs of near keypoints, the most rigid ones become as rigid as they can be.
+
+    R(x) = S x / (1 + p . x),   S = expm([[a, b], [b, -a]])  (symmetric, det 1),  p in R^2
+
+theta = (a, b, p1, p2): (a, b) the shape of the affine part (every view of the plane up to a
+similarity; the identity at 0), p the projective part (the horizon). Per scene, `search`
+minimises the mean of log(var_t log d_ij(t) + eps) over the most rigid quarter of the pairs of
+each keypoint with its nearest partners, plus a small pull towards the identity. It starts from
+the identity, a grid of tilted views and the ellipses that single pairs' image vectors trace
+(through an affine view a rigid link's vector stays on one centred ellipse, whose shape is the
+view's), adds tilts of the horizon to the best of these, and refines the best few by damped
+Newton steps (finite differences, every scene of a batch at once, no autograd). A frontal view
+stays as it is, since the identity already makes the links rigid; a scene whose links barely
+turn gives the search no preference, and the pull keeps it at the identity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+EPS_VAR = 1e-6  # floor of var(log d): a CV of 1e-3, below what any tracker resolves
+PULL = 0.5  # weight of |theta|^2: the identity wins unless the links say otherwise
+NEAREST = 4  # partners per keypoint whose pairs enter the objective
+FRAMES = 32  # frames (evenly spaced) the search reads
+TRIM = 0.25  # share of the pairs, the most rigid ones, that the objective averages
+MIN_DENOM = 0.4  # 1 + p . x stays above this on every seen point (the horizon off the scene)
+CONICS = 8  # starts from the pairs whose vectors fit one ellipse best
+REFINED = 2  # starts refined side by side
+NEWTON = 10  # Gauss-Newton steps
+STEP = 1e-6  # finite-difference step in theta (float64)
+
+
+def rectify_plane(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """keypoints [B, K, T, 2] (NaN where missing), mask [B, K] -> the same positions through
+    each scene's rectifying map, centred and scaled to unit RMS spread (NaN kept)."""
+    with torch.no_grad():
+        x, seen = normalised(keypoints, mask)
+        theta = search(x, seen, mask)
+        y = apply(theta[:, None], x[:, None])[:, 0]
+        y = torch.where(seen[..., None], y, torch.full_like(y, math.nan))
+        return y.to(keypoints.dtype)
+
+
+def normalised(keypoints: torch.Tensor, mask: torch.Tensor):
+    """(positions centred and scaled to unit RMS spread, float64, zero where unseen; seen
+    [B, K, T])."""
+    x = keypoints.double()
+    seen = torch.isfinite(x).all(-1) & mask[:, :, None]
+    x = torch.where(seen[..., None], x, torch.zeros_like(x))
+    w = seen.double()
+    count = w.sum((1, 2)).clamp(min=1.0)
+    centre = (x * w[..., None]).sum((1, 2)) / count[:, None]
+    x = (x - centre[:, None, None]) * w[..., None]
+    spread = ((x**2).sum(-1) * w).sum((1, 2)) / count
+    return x / spread.clamp(min=1e-12).sqrt()[:, None, None, None], seen
+
+
+def apply(theta: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """theta [..., 4], x [..., N, T, 2] (theta broadcast over N and T) -> R(x) [..., N, T, 2]."""
+    a, b = theta[..., 0], theta[..., 1]
+    r = (a**2 + b**2).sqrt()
+    c = torch.cosh(r)
+    s = torch.where(r > 1e-12, torch.sinh(r) / r.clamp(min=1e-12), torch.ones_like(r))
+    e = (..., None, None)
+    s11, s12, s22 = (c + s * a)[e], (s * b)[e], (c - s * a)[e]
+    p1, p2 = theta[..., 2][e], theta[..., 3][e]
+    x0, x1 = x[..., 0], x[..., 1]
+    denom = 1.0 + p1 * x0 + p2 * x1
+    return torch.stack([s11 * x0 + s12 * x1, s12 * x0 + s22 * x1], -1) / denom[..., None]
+
+
+def near_pairs(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor, m: int = NEAREST):
+    """The unordered pairs of each keypoint with its m nearest partners (distance of mean
+    positions): (i, j) [B, P] indices and valid [B, P] (P the most any scene has)."""
+    b, k = mask.shape
+    w = seen.to(x.dtype)
+    mean = (x * w[..., None]).sum(2) / w.sum(2).clamp(min=1.0)[..., None]  # [B, K, 2]
+    d = torch.cdist(mean, mean)
+    eye = torch.eye(k, dtype=torch.bool, device=x.device)
+    valid = mask[:, :, None] & mask[:, None, :] & ~eye
+    d = torch.where(valid, d, torch.full_like(d, math.inf))
+    value, index = torch.topk(d, min(m, k - 1), dim=-1, largest=False)
+    near = torch.zeros_like(valid).scatter_(-1, index, torch.isfinite(value)) & valid
+    near = (near | near.transpose(1, 2)).triu(1)
+    count = near.flatten(1).sum(-1)
+    p = max(int(count.max()), 1)
+    # each scene's pairs first (stable order), padding after
+    flat = near.flatten(1)
+    order = torch.argsort((~flat).to(torch.int8), dim=1, stable=True)[:, :p]
+    ok = torch.gather(flat, 1, order)
+    return order // k, order % k, ok
+
+
+def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs):
+    """(xi, xj [B, P, T, 2], w [B, P, T]: both ends seen) of the pairs of `near_pairs`."""
+    i, j, ok = pairs
+    rows = torch.arange(x.shape[0], device=x.device)[:, None]
+    w = seen[rows, i] & seen[rows, j] & ok[..., None]
+    return x[rows, i], x[rows, j], w
+
+
+def pair_scores(theta: torch.Tensor, xi, xj, w) -> torch.Tensor:
+    """log(var_t log d + eps) of every pair under each candidate: theta [B, C, 4] -> [B, C, P]
+    (inf where a pair has fewer than 3 frames seen)."""
+    v = apply(theta, xi[:, None]) - apply(theta, xj[:, None])  # [B, C, P, T, 2]
+    wd = w.to(xi.dtype)[:, None]
+    logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
+    n = wd.sum(-1)
+    mean = (logd * wd).sum(-1) / n.clamp(min=1.0)
+    var = ((logd - mean[..., None]) ** 2 * wd).sum(-1) / n.clamp(min=1.0)
+    score = (var + EPS_VAR).log()
+    return torch.where((n >= 3).expand_as(score), score, torch.full_like(score, math.inf))
+
+
+def _horizon_ok(theta: torch.Tensor, x: torch.Tensor, seen: torch.Tensor) -> torch.Tensor:
+    """[B, C]: 1 + p . x >= MIN_DENOM at every seen point."""
+    px = torch.einsum("bcd,bktd->bckt", theta[..., 2:], x)
+    low = torch.where(seen[:, None], px, torch.full_like(px, math.inf)).amin((2, 3))
+    return 1.0 + low >= MIN_DENOM
+
+
+def objective(theta: torch.Tensor, ends, chosen: torch.Tensor | None = None) -> torch.Tensor:
+    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs (or of
+    the pairs `chosen` [B, P], which keeps the objective smooth), plus the pull; inf where the
+    horizon crosses the scene. ends = (xi, xj, w, x, seen)."""
+    xi, xj, w, x, seen = ends
+    score = pair_scores(theta, xi, xj, w)
+    if chosen is None:
+        count = torch.isfinite(score).sum(-1)  # [B, C]
+        q = (count.to(x.dtype) * TRIM).ceil().clamp(min=1)
+        top = torch.sort(score, -1).values  # ascending, inf last
+        rank = torch.arange(top.shape[-1], device=x.device)
+        j = torch.where(rank < q[..., None], top, torch.zeros_like(top)).sum(-1) / q
+        ok = count > 0
+    else:
+        weight = chosen[:, None].to(x.dtype)
+        j = (torch.where(weight > 0, score, torch.zeros_like(score)) * weight).sum(-1)
+        j = j / weight.sum(-1).clamp(min=1.0)
+        ok = torch.ones_like(j, dtype=torch.bool)
+    j = j + PULL * theta.pow(2).sum(-1)
+    return torch.where(ok & _horizon_ok(theta, x, seen) & torch.isfinite(j), j, math.inf)
+
+
+def _grid(rows: list[list[float]], like: torch.Tensor) -> torch.Tensor:
+    return torch.tensor(rows, dtype=like.dtype, device=like.device)
+
+
+def tilt_grid(like: torch.Tensor) -> torch.Tensor:
+    """[C, 4]: the identity and affine views of several tilts and tilt directions."""
+    rows = [[0.0, 0.0, 0.0, 0.0]]
+    for r in (0.15, 0.35):  # about 30 and 50 degrees of tilt
+        for n in range(6):
+            phi = 2 * math.pi * n / 6
+            rows.append([r * math.cos(phi), r * math.sin(phi), 0.0, 0.0])
+    return _grid(rows, like)
+
+
+def horizon_grid(like: torch.Tensor) -> torch.Tensor:
+    """[C, 4]: projective parts p of two strengths in six directions."""
+    rows = []
+    for r in (0.05, 0.15):
+        for n in range(6):
+            phi = 2 * math.pi * n / 6
+            rows.append([0.0, 0.0, r * math.cos(phi), r * math.sin(phi)])
+    return _grid(rows, like)
+
+
+def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
+    """[B, n, 4]: the affine views that the pairs fitting one centred ellipse best ask for.
+
+    Through an affine view a rigid link's vector v(t) stays on v^T M v = L^2, M = S^T S for the
+    rectifying S, so S = M^(1/2) / det(M)^(1/4) of the least-squares conic through v(t). Pairs
+    that barely turn fit any ellipse and are left out."""
+    xi, xj, w, _, _ = ends
+    v = xi - xj  # [B, P, T, 2]
+    wd = w.to(v.dtype)
+    frames = wd.sum(-1)
+    scale = ((v.pow(2).sum(-1) * wd).sum(-1) / frames.clamp(min=1.0)).clamp(min=1e-12)
+    v = v / scale.sqrt()[..., None, None]
+    d = torch.stack([v[..., 0] ** 2, 2 * v[..., 0] * v[..., 1], v[..., 1] ** 2], -1)
+    eye3 = torch.eye(3, dtype=v.dtype, device=v.device)
+    g = torch.einsum("bpti,bptj,bpt->bpij", d, d, wd) + 1e-9 * eye3
+    h = torch.einsum("bpti,bpt->bpi", d, wd)
+    coef = torch.linalg.solve(g, h[..., None])[..., 0]  # [B, P, 3]
+    resid = ((d @ coef[..., None])[..., 0] - 1.0) ** 2
+    rms = ((resid * wd).sum(-1) / frames.clamp(min=1.0)).sqrt()
+    conic = torch.stack([coef[..., :2], coef[..., 1:]], -2)  # [[m11, m12], [m12, m22]]
+    evals, evecs = torch.linalg.eigh(conic)
+    turns = torch.linalg.eigvalsh(g)[..., 0] > 1e-4 * frames
+    ok = (evals[..., 0] > 1e-6 * evals[..., 1].abs()) & (frames >= 8) & turns
+    # S has eigenvalues exp(+-r) along M's eigenvectors, r = (log l_big - log l_small) / 4
+    r = 0.25 * (evals[..., 1].clamp(min=1e-12).log() - evals[..., 0].clamp(min=1e-12).log())
+    big = evecs[..., :, 1]
+    a = r * (big[..., 0] ** 2 - big[..., 1] ** 2)
+    b = r * 2 * big[..., 0] * big[..., 1]
+    theta = torch.stack([a, b, torch.zeros_like(a), torch.zeros_like(a)], -1)
+    rms = torch.where(ok, rms, torch.full_like(rms, math.inf))
+    n = min(n, rms.shape[1])
+    value, pick = torch.topk(rms, n, dim=1, largest=False)
+    theta = torch.gather(theta, 1, pick[..., None].expand(-1, -1, 4))
+    return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
+
+
+def centred_logs(theta: torch.Tensor, xi, xj, w):
+    """log d_ij(t) minus its mean over the frames seen, 0 where unseen: theta [B, C, 4] ->
+    ([B, C, P, T], var [B, C, P])."""
+    v = apply(theta, xi[:, None]) - apply(theta, xj[:, None])
+    wd = w.to(xi.dtype)[:, None]
+    logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
+    n = wd.sum(-1).clamp(min=1.0)
+    centred = (logd - ((logd * wd).sum(-1) / n)[..., None]) * wd
+    return centred, centred.pow(2).sum(-1) / n
+
+
+def refine(theta: torch.Tensor, ends) -> tuple[torch.Tensor, torch.Tensor]:
+    """Gauss-Newton steps (Levenberg-Marquardt damped, iteratively reweighted) from theta
+    [N, 4] on the pairs most rigid at the start: each pair's centred log-lengths are the
+    residuals, weighted by 1 / (var + eps), so a step has the gradient of the objective and
+    converges fast where the links are exactly rigid; a step is taken where it lowers the full
+    objective. -> (theta [N, 4], objective [N])."""
+    xi, xj, w = ends[:3]
+    score = pair_scores(theta[:, None], xi, xj, w)[:, 0]
+    count = torch.isfinite(score).sum(-1)
+    q = (count.to(theta.dtype) * TRIM).ceil().clamp(min=1).long()
+    kth = torch.sort(score, -1).values.gather(1, (q - 1)[:, None])
+    chosen = ((score <= kth) & torch.isfinite(score)).to(theta.dtype)  # [N, P]
+    frames = w.to(theta.dtype).sum(-1).clamp(min=1.0)  # [N, P]
+    best = objective(theta[:, None], ends)[:, 0]
+    eye = torch.eye(4, dtype=theta.dtype, device=theta.device)
+    probe = torch.cat([torch.zeros_like(eye[:1]), STEP * eye])  # [5, 4]
+    damping = torch.full_like(best, 1e-3)
+    done = ~torch.isfinite(best)
+    for _ in range(NEWTON):
+        res, var = centred_logs(theta[:, None] + probe[None], xi, xj, w)  # [N, 5, P, T]
+        jac = (res[:, 1:] - res[:, :1]) / STEP  # [N, 4, P, T]
+        weight = chosen / (var[:, 0] + EPS_VAR) / frames / chosen.sum(-1, keepdim=True)
+        jw = jac * weight[:, None, :, None]
+        normal = torch.einsum("nipt,njpt->nij", jw, jac) + PULL * eye
+        grad = torch.einsum("nipt,npt->ni", jw, res[:, 0]) + PULL * theta
+        damped = normal + damping[:, None, None] * torch.diag_embed(normal.diagonal(0, 1, 2))
+        ok = torch.isfinite(damped).flatten(1).all(-1) & torch.isfinite(grad).all(-1)
+        damped = torch.where(ok[:, None, None], damped, eye.expand_as(damped))
+        step = -torch.linalg.solve(damped, torch.where(ok[:, None], grad, 0.0)[..., None])[..., 0]
+        cand = theta + step.clamp(-0.3, 0.3)
+        value = objective(cand[:, None], ends)[:, 0]
+        better = (value < best - 1e-9) & ok
+        theta = torch.where(better[:, None], cand, theta)
+        gain = torch.where(better, best - value, torch.zeros_like(best))
+        best = torch.where(better, value, best)
+        damping = torch.where(better, damping / 10, damping * 10).clamp(1e-9, 1e9)
+        # done where a step gains (almost) nothing, or where none has been found for a while
+        done = done | (better & (gain < 1e-4)) | (damping > 1e3)
+        if bool(done.all()):
+            break
+    return theta, best
+
+
+def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """The rectifying theta [B, 4] of each scene (x from `normalised`)."""
+    b, k, t, _ = x.shape
+    if k < 3:
+        return x.new_zeros(b, 4)
+    frames = torch.linspace(0, t - 1, min(t, FRAMES), device=x.device).round().long()
+    xs, ss = x[:, :, frames], seen[:, :, frames]
+    ends = (*pair_ends(xs, ss, near_pairs(x, seen, mask)), xs, ss)
+    rows = torch.arange(b, device=x.device)
+    starts = torch.cat([tilt_grid(x)[None].expand(b, -1, -1), conic_starts(ends)], 1)
+    affine = starts[rows, objective(starts, ends).argmin(1)]  # [B, 4]
+    # the horizon: tilts of the best affine start towards every direction; the best few of
+    # these starts are refined side by side (a homography has local minima an affine view has not)
+    starts = torch.cat([affine[:, None], affine[:, None] + horizon_grid(x)[None]], 1)
+    n = min(REFINED, starts.shape[1])
+    pick = torch.topk(objective(starts, ends), n, dim=1, largest=False).indices
+    starts = torch.gather(starts, 1, pick[..., None].expand(-1, -1, 4)).reshape(b * n, 4)
+    theta, value = refine(starts, [z.repeat_interleave(n, 0) for z in ends])
+    return theta.reshape(b, n, 4)[rows, value.reshape(b, n).argmin(1)]
