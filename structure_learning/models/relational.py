@@ -28,11 +28,19 @@ import numpy as np
 import torch
 from torch import nn
 
+from structure_learning.models.candidates import candidate_pairs
+
 EPS = 1e-6
 DISTANCE_SCALES = ("pair", "local", "scene")
 AGGREGATIONS = ("gated", "mean")
 SUM_SCALE = 4.0  # gated sums are divided by this: about the number of partners a keypoint has
-FEATURE_SCALE = 4.0  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
+FEATURE_SCALE = 4.0
+# Inference on large scenes (`Relational.edge_logits`): from SPARSE_FROM keypoints on, each
+# keypoint's CANDIDATES nearest partners (mean distance) are the only pairs that can be linked;
+# both chosen by bench/scale.py and bench/sparse_check.py (docs/models.md, "Crowded scenes")
+SPARSE_FROM = 64
+CANDIDATES = 16
+NOT_LINKED = -1.0e4  # the logit of a pair off the candidate edges: probability 0 in float32  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
 
 
 @dataclass
@@ -122,18 +130,54 @@ def pair_geometry(
     float32 (a rigid pair's CV stays near 1e-7, below the 1e-5 floor of its log)."""
     b, k, t, _ = keypoints.shape
     out_dtype = keypoints.dtype if keypoints.dtype.is_floating_point else torch.float32
+    x, w = normalised_scene(keypoints, mask)
+    iu, ju = torch.triu_indices(k, k, offset=1, device=keypoints.device)
+    mean_d, rest = pair_statistics(x, w, iu, ju, bands, spacing, lags)
+    full_d = _symmetric(mean_d[..., None], k, iu, ju)[..., 0]  # [B, K, K], 0 on the diagonal
+    nearest = has = None
+    if distance_scale in ("local", "pair"):
+        big = torch.finfo(full_d.dtype).max
+        k_eye = torch.eye(k, dtype=torch.bool, device=full_d.device)
+        valid = mask[:, :, None] & mask[:, None, :] & ~k_eye
+        nearest = torch.where(valid, full_d, torch.full_like(full_d, big)).amin(-1)  # [B, K]
+        has = valid.any(-1)
+    unit = unit_log_distance(mean_d, distance_scale, nearest, has, iu, ju)
+    features = torch.cat([unit[..., None], rest], -1)  # [B, P, F]
+    return _symmetric(features, k, iu, ju).to(out_dtype), full_d
+
+
+def normalised_scene(keypoints: torch.Tensor, mask: torch.Tensor):
+    """Centre and scale the scene (translation and scale, over every seen keypoint and frame):
+    keypoints [B, K, T, 2], mask [B, K] -> (x float64 [B, K, T, 2], zero where unseen;
+    seen float64 [B, K, T])."""
     keypoints = keypoints.double()
     seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
     x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
     w = seen.double()
-    # Scene normalisation (translation and scale), over every seen keypoint and frame.
     centre = (x * w[..., None]).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)[:, None]  # [B, 2]
     x = (x - centre[:, None, None]) * w[..., None]
     scale = ((x**2).sum(-1) * w).sum((1, 2)) / w.sum((1, 2)).clamp(min=1.0)
-    x = x / scale.clamp(min=EPS).sqrt()[:, None, None, None]
+    return x / scale.clamp(min=EPS).sqrt()[:, None, None, None], w
 
-    iu, ju = torch.triu_indices(k, k, offset=1, device=keypoints.device)
-    diff64 = x[:, iu] - x[:, ju]  # [B, P, T, 2], P = K (K - 1) / 2
+
+def pair_statistics(
+    x: torch.Tensor,
+    w: torch.Tensor,
+    iu: torch.Tensor,
+    ju: torch.Tensor,
+    bands: int = 8,
+    spacing: str = "linear",
+    lags: tuple[float, ...] = (),
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The evidence of the pairs (iu[p], ju[p]) that does not depend on other pairs.
+
+    x, w: `normalised_scene` [B, K, T, 2] and [B, K, T]; iu, ju: [P] keypoint indices.
+    Returns (mean distance [B, P], the evidence less its first column [B, P, 7 + bands +
+    len(lags)]); the first column, the log mean distance in a local unit, needs the nearest
+    neighbours of the ends (`unit_log_distance`). Every output is computed pair by pair, so a
+    subset of the pairs gets the values it has among all of them."""
+    t = x.shape[2]
+    diff64 = x[:, iu] - x[:, ju]  # [B, P, T, 2]
     diff = diff64.float()
     w = w.float()
     pw = w[:, iu] * w[:, ju]  # [B, P, T] both keypoints seen
@@ -144,20 +188,6 @@ def pair_geometry(
     d_max = torch.where(pw > 0, d, torch.full_like(d, -big)).amax(-1)
     d_min = torch.where(pw > 0, d, torch.full_like(d, big)).amin(-1)
     spread = ((d_max - d_min) / mean_d.clamp(min=EPS)).clamp(min=0.0)
-    full_d = _symmetric(mean_d[..., None], k, iu, ju)[..., 0]  # [B, K, K], 0 on the diagonal
-    if distance_scale in ("local", "pair"):
-        k_eye = torch.eye(k, dtype=torch.bool, device=d.device)
-        valid = mask[:, :, None] & mask[:, None, :] & ~k_eye
-        nearest = torch.where(valid, full_d, torch.full_like(full_d, big)).amin(-1)  # [B, K]
-        has = valid.any(-1)
-        nearest = torch.where(has, nearest, torch.ones_like(nearest)).clamp(min=EPS)
-    if distance_scale == "local":  # in units of the scene's mean nearest-neighbour distance
-        typical = _masked_mean(torch.where(has, nearest, torch.zeros_like(nearest)), has.float())
-        unit_d = mean_d / typical.clamp(min=EPS)[:, None]
-    elif distance_scale == "pair":  # in units of each end's own nearest-neighbour distance
-        unit_d = mean_d / (nearest[:, iu] * nearest[:, ju]).sqrt()
-    else:
-        unit_d = mean_d
     log_d = d.clamp(min=EPS).log()
     log_mean = _masked_mean(log_d, pw)
     log_std = _masked_mean((log_d - log_mean[..., None]) ** 2, pw).sqrt()
@@ -183,7 +213,6 @@ def pair_geometry(
     )
     stats = torch.stack(
         [
-            unit_d.clamp(min=EPS).log(),
             (std_d / mean_d.clamp(min=EPS) + 1e-5).log(),
             (spread + 1e-5).log(),
             (log_std + 1e-5).log(),
@@ -199,8 +228,30 @@ def pair_geometry(
         d64 = (diff64.pow(2).sum(-1) + EPS**2).sqrt()
         residual = [prediction_residual(d64, pw.double(), lag) for lag in lags]
         parts.append((torch.stack(residual, -1).float() + 1e-6).log())
-    features = torch.cat(parts, -1)  # [B, P, F]
-    return _symmetric(features, k, iu, ju).to(out_dtype), full_d
+    return mean_d, torch.cat(parts, -1)
+
+
+def unit_log_distance(
+    mean_d: torch.Tensor,
+    distance_scale: str,
+    nearest: torch.Tensor | None,
+    has: torch.Tensor | None,
+    iu: torch.Tensor,
+    ju: torch.Tensor,
+) -> torch.Tensor:
+    """Log of the mean distances [B, P] of the pairs (iu, ju) in the unit of `distance_scale`,
+    from each keypoint's nearest-neighbour distance `nearest` [B, K] and whether it has any
+    partner `has` [B, K] (both unused for "scene")."""
+    if distance_scale in ("local", "pair"):
+        nearest = torch.where(has, nearest, torch.ones_like(nearest)).clamp(min=EPS)
+    if distance_scale == "local":  # in units of the scene's mean nearest-neighbour distance
+        typical = _masked_mean(torch.where(has, nearest, torch.zeros_like(nearest)), has.float())
+        unit_d = mean_d / typical.clamp(min=EPS)[:, None]
+    elif distance_scale == "pair":  # in units of each end's own nearest-neighbour distance
+        unit_d = mean_d / (nearest[:, iu] * nearest[:, ju]).sqrt()
+    else:
+        unit_d = mean_d
+    return unit_d.clamp(min=EPS).log()
 
 
 def prediction_residual(y: torch.Tensor, w: torch.Tensor, lag: float) -> torch.Tensor:
@@ -287,6 +338,27 @@ class MessageLayer(nn.Module):
         update = self.edge(torch.cat([e, ni + nj, ni * nj], -1))
         return self.norm(e + update)
 
+    def on_edges(self, e, ends, node, edge, n_nodes: int) -> torch.Tensor:
+        """`forward` on an edge list: e [P, H] of the unordered pairs ends [P, 2]; node, edge
+        [G]: keypoint node[g] gathers from pair edge[g]; n_nodes keypoints -> [P, H]."""
+        x = e[edge]  # [G, H]
+        h = e.shape[-1]
+        count = torch.zeros(n_nodes, 1, dtype=e.dtype, device=e.device)
+        count.index_add_(0, node, torch.ones_like(x[:, :1]))
+        total = torch.zeros(n_nodes, h, dtype=e.dtype, device=e.device)
+        if self.aggregation == "gated":
+            mean = total.index_add_(0, node, torch.sigmoid(self.select(x)) * self.value(x))
+            mean = mean / SUM_SCALE
+        else:
+            mean = total.index_add_(0, node, x) / count.clamp(min=1.0)
+        low = torch.finfo(e.dtype).min
+        top = torch.full_like(total, low).scatter_reduce_(0, node[:, None].expand(-1, h), x, "amax")
+        top = torch.where(count > 0, top, torch.zeros_like(top))
+        n = self.node(torch.cat([mean, top], -1))  # [K, H]
+        ni, nj = n[ends[:, 0]], n[ends[:, 1]]
+        update = self.edge(torch.cat([e, ni + nj, ni * nj], -1))
+        return self.norm(e + update)
+
 
 class TriangleLayer(nn.Module):
     """Edge -> edge through every third keypoint k: (i, k) and (k, j) tell about (i, j).
@@ -322,6 +394,21 @@ class TriangleLayer(nn.Module):
         else:
             t = torch.einsum("bikh,bjkh,bijkh->bijh", a, a, g)
             t = t / w.sum(-1).clamp(min=1.0)[..., None]
+        return self.norm(e + self.edge(torch.cat([e, t], -1)))
+
+    def on_edges(self, e, side_i, side_j, excess, valid) -> torch.Tensor:
+        """`forward` with `near` on an edge list: e [P, H]; side_i, side_j [P, M]: the pairs
+        (i, k) and (j, k) of the M third keypoints k of each pair (i, j); excess (clamped at
+        10) and valid [P, M] -> [P, H]."""
+        a = self.proj(e)
+        if self.aggregation == "gated":
+            a = a * torch.sigmoid(self.select(e))
+        g = torch.sigmoid(self.gate(excess[..., None])) * valid[..., None]
+        t = (a[side_i] * a[side_j] * g).sum(1)
+        if self.aggregation == "gated":
+            t = t / SUM_SCALE
+        else:
+            t = t / valid.sum(-1).clamp(min=1.0)[..., None]
         return self.norm(e + self.edge(torch.cat([e, t], -1)))
 
     def _sparse(self, e, a, index, excess, valid):
@@ -380,6 +467,65 @@ def excess_of(dm: torch.Tensor, clamp: bool = True) -> torch.Tensor:
     return excess.clamp(max=10.0) if clamp else excess
 
 
+class _EdgeGraph:
+    """Index structure of an edge list: pairs [P, 2] (i < j, sorted, unique) of K keypoints."""
+
+    def __init__(self, pairs: np.ndarray, k: int):
+        p = len(pairs)
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        pid = np.concatenate([np.arange(p), np.arange(p)])
+        order = np.lexsort((dst, src))
+        src, dst, pid = src[order], dst[order], pid[order]
+        self.key = src * k + dst  # sorted: (keypoint, partner) -> pair pid
+        self.pid = pid
+        start = np.searchsorted(src, np.arange(k))
+        slot = np.arange(2 * p) - start[src]
+        width = int(slot.max()) + 1 if p else 0
+        self.partner = np.full((k, width), -1, dtype=np.int64)  # [K, D] partners, -1 = none
+        self.partner_pair = np.zeros((k, width), dtype=np.int64)  # [K, D] their pair index
+        self.partner[src, slot] = dst
+        self.partner_pair[src, slot] = pid
+        self.pairs = pairs
+        self.k = k
+
+    def nearest_partners(self, d: torch.Tensor, m: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """(node [G], pair [G]): each keypoint's m nearest partners (mean distances d [P])."""
+        dev = d.device
+        partner = torch.from_numpy(self.partner).to(dev)
+        pair = torch.from_numpy(self.partner_pair).to(dev)
+        big = torch.finfo(d.dtype).max
+        ranked = torch.where(partner >= 0, d[pair], torch.full_like(d[pair], big))
+        value, pos = torch.topk(ranked, min(m, ranked.shape[1]), dim=1, largest=False)
+        keep = value < big
+        node = torch.arange(self.k, device=dev)[:, None].expand_as(pos)
+        return node[keep], pair.gather(1, pos)[keep]
+
+    def nearest_thirds(self, d: torch.Tensor, m: int):
+        """For every pair (i, j), the m third keypoints k with the smallest geometric excess
+        among those with (i, k) and (j, k) both in the list: (pair of (i, k), pair of (j, k),
+        excess clamped at 10, valid), each [P, m], as `nearest_thirds` of the dense path."""
+        dev = d.device
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        third = self.partner[i]  # [P, D] partners of i
+        side_i = self.partner_pair[i]
+        want = j[:, None] * self.k + third
+        pos = np.searchsorted(self.key, want).clip(max=len(self.key) - 1)
+        ok = (third >= 0) & (third != j[:, None]) & (self.key[pos] == want)
+        side_j = np.where(ok, self.pid[pos], 0)
+        side_i = torch.from_numpy(np.where(ok, side_i, 0)).to(dev)
+        side_j = torch.from_numpy(side_j).to(dev)
+        ok = torch.from_numpy(ok).to(dev)
+        dp = d[:, None]
+        excess = (d[side_i] + d[side_j] - dp) / dp.clamp(min=EPS)
+        big = torch.finfo(d.dtype).max
+        ranked = torch.where(ok, excess, torch.full_like(excess, big))
+        value, pos = torch.topk(ranked, min(m, ranked.shape[1]), dim=1, largest=False)
+        valid = value < big
+        value = torch.where(valid, value.clamp(max=10.0), torch.zeros_like(value))
+        return side_i.gather(1, pos), side_j.gather(1, pos), value, valid
+
+
 class Relational(nn.Module):
     level = "object"
     inputs = ("keypoints", "mask")
@@ -399,9 +545,87 @@ class Relational(nn.Module):
             for _ in range(config.message_layers)
         )
         self.out = nn.Linear(h, 1)
+        # inference settings, not weights: scenes of at least `sparse_from` keypoints run on
+        # the candidate edges of each keypoint's `candidates` nearest partners (None: never)
+        self.sparse_from = SPARSE_FROM
+        self.candidates = CANDIDATES
+
+    def uses_edge_list(self, k: int) -> bool:
+        """Whether a scene of k keypoint slots goes through `edge_logits` (in eval mode, from
+        `sparse_from` keypoints on, for a configuration with both neighbour limits)."""
+        c = self.config
+        return (
+            not self.training
+            and self.sparse_from is not None
+            and k >= self.sparse_from
+            and c.triangle_neighbours > 0
+            and 0 < c.node_neighbours <= self.candidates
+        )
 
     def forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         # keypoints: [B, K, T, 2] raw positions (NaN = missing); mask: [B, K] -> logits [B, K, K]
+        if self.uses_edge_list(keypoints.shape[1]):
+            return self._sparse_forward(keypoints, mask)
+        return self.dense_forward(keypoints, mask)
+
+    def _sparse_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """`edge_logits` of each episode, in the layout of `dense_forward`: NOT_LINKED off the
+        candidate edges."""
+        b, k = keypoints.shape[:2]
+        dtype = keypoints.dtype if keypoints.dtype.is_floating_point else torch.float32
+        out = torch.full((b, k, k), NOT_LINKED, dtype=dtype, device=keypoints.device)
+        for n in range(b):
+            idx = mask[n].nonzero().squeeze(1)
+            if len(idx) < 2:
+                continue
+            pairs, logits = self.edge_logits(keypoints[n, idx])
+            i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
+            out[n, i, j] = logits.to(dtype)
+            out[n, j, i] = logits.to(dtype)
+        return out
+
+    def edge_logits(self, keypoints: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The logits of one scene's candidate edges, without any [K, K] tensor.
+
+        keypoints: [K, T, 2] raw positions (NaN = missing, every keypoint seen at least once)
+        -> (pairs [P, 2] long, i < j: the unordered pairs where one end is among the
+        `candidates` nearest keypoints of the other by mean distance; logits [P]).
+
+        The same weights and the same operations as `dense_forward`, on an edge list: a
+        keypoint gathers from its `node_neighbours` nearest partners (all among its
+        candidates), and the third keypoints of a pair are ranked among those whose two
+        sides are candidate edges, so a pair whose dense third keypoints all qualify gets
+        the dense logit up to float rounding. Every other pair is not linked."""
+        c = self.config
+        dev = keypoints.device
+        k = keypoints.shape[0]
+        x, w = normalised_scene(keypoints[None], torch.ones(1, k, dtype=torch.bool, device=dev))
+        pairs = candidate_pairs(x[0].cpu().numpy(), w[0].cpu().numpy() > 0, self.candidates)
+        graph = _EdgeGraph(pairs, k)
+        iu, ju = (torch.from_numpy(v).to(dev) for v in pairs.T)
+        mean_d, rest = pair_statistics(
+            x, w, iu, ju, c.spectral_bands, c.spectral_spacing, c.prediction_lags
+        )
+        big = torch.finfo(mean_d.dtype).max
+        nearest = torch.full((1, k), big, dtype=mean_d.dtype, device=dev)
+        nearest = nearest.scatter_reduce(1, iu[None], mean_d, "amin")
+        nearest = nearest.scatter_reduce(1, ju[None], mean_d, "amin")
+        unit = unit_log_distance(mean_d, c.distance_scale, nearest, nearest < big, iu, ju)
+        evidence = torch.cat([unit[..., None], rest], -1)[0].to(keypoints.dtype)
+        e = self.embed(evidence / FEATURE_SCALE)  # [P, H]
+        d = mean_d[0]
+        node, edge = graph.nearest_partners(d, c.node_neighbours)
+        side_i, side_j, excess, valid = graph.nearest_thirds(d, c.triangle_neighbours)
+        excess, valid = excess.to(e.dtype), valid.to(e.dtype)
+        ends = torch.stack([iu, ju], 1)
+        for layer, triangle in zip(self.layers, self.triangles):
+            e = triangle.on_edges(
+                layer.on_edges(e, ends, node, edge, k), side_i, side_j, excess, valid
+            )
+        return ends, self.out(e).squeeze(-1)
+
+    def dense_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Every pair at once, as trained: [B, K, K, H] edges, [B, K, K, K] triangles."""
         k = keypoints.shape[1]
         eye = torch.eye(k, dtype=torch.bool, device=mask.device)
         pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
