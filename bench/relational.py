@@ -32,13 +32,14 @@ from structure_learning.models.relational import Relational, RelationalConfig
 CONF = Path(__file__).resolve().parents[1] / "conf" / "model" / "relational.yaml"
 
 
-def scene(k: int, t: int, seed: int = 0) -> torch.Tensor:
-    """[1, K, T, 2]: chains of up to 11 keypoints, 3 units apart."""
+def scene(k: int, t: int, seed: int = 0, per_chain: int = 11) -> torch.Tensor:
+    """[1, K, T, 2]: chains of up to `per_chain` keypoints (links 0.25 long), 3 units apart,
+    in order (chain by chain, base first; `scene_adjacency` holds their links)."""
     rng = np.random.default_rng(seed)
     time_ = np.linspace(0, 1, t)[:, None]
     arms = []
-    for a in range(int(np.ceil(k / 11))):
-        n = min(11, k - 11 * a)
+    for a in range(int(np.ceil(k / per_chain))):
+        n = min(per_chain, k - per_chain * a)
         rel = 0.8 * np.sin(2 * np.pi * rng.integers(1, 4, n - 1) * time_ + rng.uniform(0, 6, n - 1))
         ang = np.cumsum(rel, axis=1)
         steps = np.stack([np.cos(ang), np.sin(ang)], -1) * 0.25
@@ -46,6 +47,15 @@ def scene(k: int, t: int, seed: int = 0) -> torch.Tensor:
         arms.append(pos)
     x = np.concatenate(arms, 1)  # [T, K, 2]
     return torch.tensor(x, dtype=torch.float32).permute(1, 0, 2)[None]
+
+
+def scene_adjacency(k: int, per_chain: int = 11) -> np.ndarray:
+    """[K, K] uint8: the links of `scene(k, t, per_chain=per_chain)`."""
+    a = np.zeros((k, k), np.uint8)
+    i = np.arange(k - 1)
+    i = i[(i + 1) % per_chain != 0]  # the last keypoint of a chain has no next one
+    a[i, i + 1] = a[i + 1, i] = 1
+    return a
 
 
 def seconds(net: Relational, x: torch.Tensor, repeats: int) -> float:

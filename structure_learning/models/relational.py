@@ -38,7 +38,7 @@ FEATURE_SCALE = 4.0
 # Inference on large scenes (`Relational.edge_logits`): from SPARSE_FROM keypoints on, each
 # keypoint's CANDIDATES nearest partners (mean distance) are the only pairs that can be linked;
 # both chosen by bench/scale.py and bench/sparse_check.py (docs/models.md, "Crowded scenes")
-SPARSE_FROM = 64
+SPARSE_FROM = 32
 CANDIDATES = 16
 NOT_LINKED = -1.0e4  # the logit of a pair off the candidate edges: probability 0 in float32  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
 
