@@ -3,10 +3,12 @@
     structure-learning predict INPUT [--model NAME | --checkpoint PATH] [--threshold P]
                                [--out RESULT.json] [--plot PICTURE.png] [--format FMT]
                                [--individual NAME] [--episode I]
+    structure-learning predict FOLDER | 'GLOB' | FILE... --out-dir DIR [--jobs N] [...]
     structure-learning models
     structure-learning export RUN_DIR_OR_CKPT --out FILE.pt
 
-Problems with the user's input end with one line on stderr and exit code 2.
+Problems with the user's input end with one line on stderr and exit code 2; with many files,
+one line per bad file (the others are done) and exit code 2 at the end.
 """
 
 from __future__ import annotations
@@ -39,6 +41,16 @@ def _probability(text: str) -> float:
     return p
 
 
+def _positive(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text} is not at least 1")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="structure-learning",
@@ -57,7 +69,13 @@ def build_parser() -> argparse.ArgumentParser:
         "marks a missing value. Bad input ends with one line on stderr and exit code 2. "
         "Models and input rules: docs/models.md.",
     )
-    p.add_argument("input", metavar="INPUT", help="keypoint file (npz, npy, csv, h5, dlc, sleap)")
+    p.add_argument(
+        "input",
+        metavar="INPUT",
+        nargs="+",
+        help="keypoint file (npz, npy, csv, h5, dlc, sleap); or several, a folder or a glob "
+        "pattern (quoted, '**' recursive) with --out-dir",
+    )
     which = p.add_mutually_exclusive_group()
     which.add_argument(
         "--model",
@@ -82,6 +100,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="only this tracked individual (default: all of them as one scene)",
     )
     p.add_argument("--episode", type=int, metavar="I", help="episode I of a file holding several")
+    p.add_argument(
+        "--out-dir",
+        metavar="DIR",
+        help="many files: write one JSON per input file, DIR/<name>.json (the folder is made)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=_positive,
+        default=1,
+        metavar="N",
+        help="many files: N processes, each loading the model once (default 1)",
+    )
 
     sub.add_parser("models", help="list the available models", description="List the models.")
 
@@ -102,6 +132,92 @@ def _fail(message: str) -> int:
 
 
 def _predict(args) -> int:
+    from structure_learning.batch import is_pattern
+
+    if (
+        args.out_dir
+        or len(args.input) > 1
+        or is_pattern(args.input[0])
+        or (os.path.isdir(args.input[0]))
+    ):
+        return _predict_many(args)
+    args.input = args.input[0]
+    return _predict_one(args)
+
+
+def _predict_many(args) -> int:
+    """Several files, a folder or a glob: one JSON per file into --out-dir, a progress line."""
+    import time
+
+    from structure_learning.batch import (
+        PredictOptions,
+        expand_inputs,
+        output_paths,
+        predict_files,
+    )
+    from structure_learning.io import InputError
+
+    if args.out or args.plot:
+        return _fail("--out and --plot take one input file; for many, use --out-dir DIR")
+    if not args.out_dir:
+        return _fail(
+            "many inputs (several files, a folder or a pattern) need --out-dir DIR, one JSON per file"
+        )
+    try:
+        files = expand_inputs(args.input)
+        outputs = output_paths(files, args.out_dir)
+        os.makedirs(args.out_dir, exist_ok=True)
+    except InputError as e:
+        return _fail(str(e))
+    except OSError as e:
+        return _fail(f"cannot make the folder {args.out_dir}: {str(e).splitlines()[0]}")
+    options = PredictOptions(
+        model=args.model,
+        checkpoint=args.checkpoint,
+        threshold=args.threshold,
+        format=args.format,
+        individual=args.individual,
+        episode=args.episode,
+    )
+    start, count, failed = time.monotonic(), [0], [0]
+    tty = sys.stderr.isatty()
+
+    def on_done(path, error, note):
+        count[0] += 1
+        failed[0] += error is not None
+        if tty:  # the progress line, rewritten in place
+            print("\r\033[K", end="", file=sys.stderr)
+        if error is None:
+            print(f"{path}: {note} -> {outputs[path]}", flush=True)
+        else:
+            print(f"structure-learning: error: {path}: {error}", file=sys.stderr, flush=True)
+        if tty:
+            rate = count[0] / max(time.monotonic() - start, 1e-9)
+            left = (len(outputs) - count[0]) / rate
+            print(
+                f"predict: {count[0]}/{len(outputs)} files, {failed[0]} failed, "
+                f"{time.monotonic() - start:.0f} s, about {left:.0f} s left",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            predict_files(outputs, options, args.jobs, on_done)
+        except InputError as e:
+            return _fail(str(e))
+    if tty:
+        print(file=sys.stderr)
+    print(
+        f"{count[0] - failed[0]} of {len(outputs)} files written to {args.out_dir} "
+        f"in {time.monotonic() - start:.1f} s ({args.jobs} process(es))"
+    )
+    return EXIT_INPUT if failed[0] else 0
+
+
+def _predict_one(args) -> int:
     from structure_learning.api import infer_structure
     from structure_learning.io import InputError, read_keypoints
     from structure_learning.predict import load_predictor, plot_structure, prepare_keypoints
