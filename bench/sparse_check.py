@@ -89,8 +89,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.data
         else [p for p in (Path("data") / f"{n}.h5" for n in DATA) if p.exists()]
     )
-    if not files:
-        parser.error("no HDF5 files: pass --data or generate them into data/")
+    if not files:  # `make bench` on a fresh checkout: nothing to compare yet
+        print("sparse_check: no dataset files in data/ (make dataset dataset-extra); skipped")
+        return 0
     print(f"{predictor.checkpoint}, {m} candidate partners per keypoint, threshold 0.5")
     print(
         f"{'file':<20} {'split':<7} {'episodes':>8} {'pairs':>8} {'differ':>6} "
