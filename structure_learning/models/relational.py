@@ -13,7 +13,10 @@ pair's ends, gated by that geometric excess) gives every pair the context of its
 a linear layer reads a link logit off each edge. No positional input, so the model is
 permutation-equivariant; every operation is symmetric in (i, j), so the logits are symmetric.
 Frames where a keypoint is missing (NaN) are left out of its pairs' statistics. With the
-neighbour limits the cost grows as K^2 (not K^3) in the number of keypoints K.
+neighbour limits the dense path (training, small scenes) costs K^2 memory and K^2 to K^3 time;
+in inference from SPARSE_FROM keypoints on, `edge_logits` runs the same weights on an edge
+list (each keypoint's CANDIDATES nearest partners, found with a k-d tree: cost ~K), and every
+other pair is not linked.
 
 The dataclass defaults are the first version of the model (global mean aggregation over every
 partner and every third keypoint, distances in units of the scene's RMS radius), so files saved
