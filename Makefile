@@ -83,7 +83,7 @@ lint: install ## ruff check and format check
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 
-bench: install ## benchmark scripts; each prints ratios measured side by side
+bench: install ## benchmark scripts (bench/scale.py: crowded scenes, K to 2000); each prints ratios side by side
 	@ls bench/*.py >/dev/null 2>&1 || { echo "make bench: no benchmarks yet (issues 3, 4, 6)"; exit 0; }
 	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
