@@ -3,6 +3,7 @@
     python -m arms dataset=fixed episodes_per_structure=5 out=PATH.h5   # generate (Hydra app)
     python -m arms list                                                   # families
     python -m arms merge SHARD.h5... out=PATH.h5 [overwrite=true]         # combine shards
+    python -m arms combine FILE.h5... out=PATH.h5 [overwrite=true]        # several files as one
     python -m arms render PATH.h5 --episode I --out FILE.png|gif|mp4      # look at an episode
 
 Bad input gives one line on stderr and exit code 2.
@@ -50,6 +51,21 @@ def _merge(args: list[str]) -> None:
     except UserError as err:
         _fail(str(err))
     print(path)
+
+
+def _combine(args: list[str]) -> None:
+    from arms.dataset import UserError, combine
+
+    files = [a for a in args if "=" not in a]
+    opts = dict(a.split("=", 1) for a in args if "=" in a)
+    unknown = set(opts) - {"out", "overwrite"}
+    if unknown or len(files) < 2 or "out" not in opts:
+        _fail("usage: python -m arms combine FILE.h5 FILE.h5 [...] out=PATH.h5 [overwrite=true]")
+    try:
+        path = combine(files, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true")
+    except UserError as err:
+        _fail(str(err))
+    print(f"wrote {path}")
 
 
 def _render(args: list[str]) -> None:
@@ -133,6 +149,9 @@ def main() -> None:
         return
     if args and args[0] == "merge":
         _merge(args[1:])
+        return
+    if args and args[0] == "combine":
+        _combine(args[1:])
         return
     if args and args[0] == "render":
         _render(args[1:])

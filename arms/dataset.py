@@ -35,7 +35,7 @@ from arms.families import (
     get_family,
 )
 from arms.graphs import find_isomorphic_pair
-from arms.schema import Episodes, read_episodes, write_episodes
+from arms.schema import SPLIT_PARTS, Episodes, read_episodes, write_episodes
 
 #: config keys that change how a file is made, never what is in it
 RUN_KEYS = (
@@ -580,6 +580,72 @@ def merge(shards: list[str], out: str, overwrite: bool = False) -> Path:
         for k, v in parts[0].attrs.items()
         if k not in ("shard", "episode_start", "episodes_total", "schema_version")
     }
+    return write_episodes(outp, Episodes(arrays=arrays, splits=splits, attrs=attrs), overwrite=True)
+
+
+def _padded(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """a padded at the end of every axis to `shape`, with the schema's padding value (NaN for
+    floats, -1 for signed integers, 0 otherwise)."""
+    if a.shape == shape:
+        return a
+    if a.dtype.kind == "f":
+        fill = np.nan
+    elif a.dtype.kind == "i":
+        fill = -1
+    else:
+        fill = 0 if a.dtype != object else ""
+    out = np.full(shape, fill, dtype=a.dtype)
+    out[tuple(slice(0, n) for n in a.shape)] = a
+    return out
+
+
+def combine(files: list[str], out: str, overwrite: bool = False) -> Path:
+    """Several dataset files (e.g. fixed and dynamic link lengths) as one, for training on all
+    of them: episodes one file after the other, keypoints and links padded to the largest K and
+    E, each split (those every file has) the union of the files' parts. Arrays that not every
+    file has are left out. The files must agree on T and on the dimension D."""
+    outp = Path(out)
+    check_output(outp, overwrite)
+    if len(files) < 2:
+        raise UserError("combine takes at least two files")
+    parts = []
+    for f in files:
+        try:
+            parts.append(read_episodes(f))
+        except (FileNotFoundError, ValueError) as err:
+            raise UserError(str(err)) from None
+    shapes = {p["keypoints"].shape[1] for p in parts}
+    dims = {int(p.attrs["dim"]) for p in parts}
+    if len(shapes) > 1 or len(dims) > 1:
+        raise UserError(
+            f"the files differ in frames T ({sorted(shapes)}) or dimension D ({sorted(dims)}); "
+            "only files of one T and D combine"
+        )
+    names = [k for k in parts[0].arrays if all(k in p.arrays for p in parts)]
+    arrays = {}
+    for k in names:
+        ndim = parts[0][k].ndim
+        if any(p[k].ndim != ndim for p in parts):
+            continue
+        shape = tuple(max(p[k].shape[a] for p in parts) for a in range(1, ndim))
+        arrays[k] = np.concatenate([_padded(p[k], (len(p),) + shape) for p in parts], axis=0)
+    offsets = np.cumsum([0] + [len(p) for p in parts[:-1]])
+    common = set.intersection(*(set(p.splits) for p in parts))
+    splits = {
+        name: {
+            part: np.concatenate(
+                [np.asarray(p.splits[name][part], dtype=np.int64) + o for p, o in zip(parts, offsets)]
+            )
+            for part in SPLIT_PARTS
+        }
+        for name in sorted(common)
+    }
+    attrs = {k: v for k, v in parts[0].attrs.items() if k not in ("schema_version", "config")}
+    attrs["config"] = yaml.safe_dump(
+        {"combined_from": [str(Path(f).name) for f in files],
+         "configs": [yaml.safe_load(str(p.attrs["config"])) for p in parts]},
+        sort_keys=True,
+    )
     return write_episodes(outp, Episodes(arrays=arrays, splits=splits, attrs=attrs), overwrite=True)
 
 

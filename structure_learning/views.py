@@ -37,6 +37,7 @@ CONICS = 8  # starts from the pairs whose vectors fit one ellipse best
 REFINED = 2  # starts refined side by side
 NEWTON = 10  # Gauss-Newton steps
 STEP = 1e-6  # finite-difference step in theta (float64)
+RIGID = 2.0  # a scene whose rigid quarter has var(log d) below RIGID * EPS_VAR is left as it is
 
 
 def rectify_plane(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -272,6 +273,20 @@ def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Ten
     frames = torch.linspace(0, t - 1, min(t, FRAMES), device=x.device).round().long()
     xs, ss = x[:, :, frames], seen[:, :, frames]
     ends = (*pair_ends(xs, ss, near_pairs(x, seen, mask)), xs, ss)
+    # scenes whose near pairs are already as rigid as the floor allows stay as they are
+    plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0] <= math.log(RIGID * EPS_VAR)
+    theta = x.new_zeros(b, 4)
+    if bool(plain.all()):
+        return theta
+    rest = (~plain).nonzero().squeeze(1)
+    theta[rest] = _search(tuple(z[rest] for z in ends))
+    return theta
+
+
+def _search(ends) -> torch.Tensor:
+    """search() on the pair ends of the scenes that need it."""
+    b = ends[0].shape[0]
+    x = ends[3]
     rows = torch.arange(b, device=x.device)
     starts = torch.cat([tilt_grid(x)[None].expand(b, -1, -1), conic_starts(ends)], 1)
     affine = starts[rows, objective(starts, ends).argmin(1)]  # [B, 4]
