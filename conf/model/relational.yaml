@@ -15,6 +15,10 @@ net:
   # where one harmonic drives it (a slide), large where several joints mix; [] = none
   prediction_lags: [0.03125, 0.0625, 0.125]
   dropout: 0.0
+  # planar input: rectify (a camera may have filmed the plane of motion at a tilt or in
+  # perspective: each scene is mapped back onto its plane first, structure_learning/views.py)
+  # | plane (the positions are the plane of motion); 3-D input is used as it is
+  view: rectify
 batch_size: 32         # episodes
 eval_batch_size: 64
 group_by_episode: false
