@@ -80,6 +80,9 @@ class RelationalConfig:
     # the plane of motion (as in the first version); "rectify", a camera may have seen the
     # plane at a tilt or in perspective, so each scene is first mapped back onto its plane
     # (structure_learning/views.py: the homography under which the near pairs are most rigid).
+    # The map has no weights, and the training scenes of the generator are in plane
+    # coordinates, so it runs where the model is used (eval mode: validation, test, predict),
+    # not on training batches, where its search would cost more than the network.
     # 3-D input is used as it is (every feature is invariant to rotations in 3-D).
     view: str = "plane"
 
@@ -579,7 +582,7 @@ class Relational(nn.Module):
     def forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         # keypoints: [B, K, T, D] raw positions, D = 2 or 3 (NaN = missing); mask: [B, K]
         # -> logits [B, K, K]
-        if self.config.view == "rectify" and keypoints.shape[-1] == 2:
+        if self.config.view == "rectify" and keypoints.shape[-1] == 2 and not self.training:
             keypoints = rectify_plane(keypoints, mask)
         if self.uses_edge_list(keypoints.shape[1]):
             return self._sparse_forward(keypoints, mask)
