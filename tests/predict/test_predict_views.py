@@ -1,0 +1,134 @@
+"""Camera views and 3-D keypoints: the view rectification of `relational` and 3-D input."""
+
+import numpy as np
+import pytest
+import torch
+from conftest import chain, chain_adjacency
+
+from arms import camera
+from structure_learning import infer_structure, views
+from structure_learning.io import read_keypoints
+
+
+def link_cv(x: np.ndarray, adjacency: np.ndarray) -> float:
+    """The largest coefficient of variation of a link's length over time: x [T, K, D]."""
+    i, j = np.nonzero(np.triu(adjacency, 1))
+    d = np.linalg.norm(x[:, i] - x[:, j], axis=-1)
+    return float((d.std(0) / d.mean(0)).max())
+
+
+def rectified(x: np.ndarray) -> np.ndarray:
+    """views.rectify_plane of one scene [T, K, 2]."""
+    kp = torch.from_numpy(np.ascontiguousarray(x.swapaxes(0, 1))[None])
+    out = views.rectify_plane(kp, torch.ones(1, x.shape[1], dtype=torch.bool))
+    return out[0].numpy().swapaxes(0, 1)
+
+
+def chain3d(n_links: int = 4, t: int = 150, seed: int = 0) -> np.ndarray:
+    """A serial chain moving in 3-D (every link turns out of any one plane): [T, K, 3]."""
+    rng = np.random.default_rng(seed)
+    time = np.linspace(0, 1, t)[:, None]
+    lengths = rng.uniform(0.5, 1.0, n_links)
+    polar = 1.2 + 0.6 * np.sin(2 * np.pi * rng.integers(1, 3, n_links) * time + rng.uniform(0, 6))
+    azim = np.cumsum(rng.uniform(-1, 1, n_links) + np.sin(2 * np.pi * time + rng.uniform(0, 6)), 1)
+    steps = lengths[:, None] * np.stack(
+        [np.sin(polar) * np.cos(azim), np.sin(polar) * np.sin(azim), np.cos(polar)], -1
+    )  # [T, n_links, 3]
+    pos = np.concatenate([np.zeros((t, 1, 3)), np.cumsum(steps, 1)], 1)
+    drift = 0.3 * np.stack([np.sin(2 * np.pi * time[:, 0]), np.cos(3 * time[:, 0]), time[:, 0]], -1)
+    return pos + drift[:, None]
+
+
+def random_rotation(seed: int) -> np.ndarray:
+    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+@pytest.mark.parametrize("tilt, perspective", [(30, 0.0), (60, 0.0), (45, 0.3), (60, 0.3)])
+def test_a_cameras_view_of_a_chain_is_made_rigid_again(tilt, perspective):
+    x = chain(4, t=120, seed=1)
+    adjacency = chain_adjacency(4)
+    view = camera.CameraView(tilt=tilt, azimuth=35.0, perspective=perspective)
+    centre, extent = camera.scene_frame(x)
+    image = camera.project(x, view, centre, extent)
+    assert link_cv(image, adjacency) > 1e-2  # the view bends every link...
+    assert link_cv(rectified(image), adjacency) < 1e-4  # ...and the map straightens them
+
+
+def test_a_known_affine_map_is_undone():
+    x = chain(3, t=100, seed=2)
+    adjacency = chain_adjacency(3)
+    image = x @ np.array([[1.3, 0.4], [-0.2, 0.6]]).T + np.array([5.0, -2.0])
+    assert link_cv(image, adjacency) > 1e-2
+    assert link_cv(rectified(image), adjacency) < 1e-5
+
+
+def test_a_frontal_view_is_left_as_it_is():
+    x = chain(4, t=100, seed=3)
+    y = rectified(x)
+    centred = x - x.mean((0, 1))
+    expected = centred / np.sqrt((centred**2).sum(-1).mean())
+    np.testing.assert_allclose(y, expected, atol=1e-9)
+
+
+def test_the_default_model_finds_the_links_of_a_tilted_view():
+    x = chain(4, t=150, seed=4)
+    view = camera.CameraView(tilt=50.0, azimuth=120.0, perspective=0.25)
+    centre, extent = camera.scene_frame(x)
+    result = infer_structure(camera.project(x, view, centre, extent))
+    np.testing.assert_array_equal(result.adjacency, chain_adjacency(4))
+
+
+def test_the_answer_for_3d_keypoints_does_not_change_under_a_rotation():
+    x = chain3d(4, seed=5)
+    first = infer_structure(x)
+    np.testing.assert_array_equal(first.adjacency, chain_adjacency(4))
+    for seed in range(3):
+        turned = x @ random_rotation(seed).T + np.array([1.0, -2.0, 0.5])
+        again = infer_structure(turned)
+        np.testing.assert_allclose(again.probabilities, first.probabilities, atol=1e-4)
+        np.testing.assert_array_equal(again.adjacency, first.adjacency)
+
+
+def test_3d_keypoints_through_the_rigidity_baseline():
+    x = chain3d(3, seed=6)
+    result = infer_structure(x, model="rigidity")
+    np.testing.assert_array_equal(result.adjacency, chain_adjacency(3))
+
+
+def _write(fmt: str, x: np.ndarray, path):
+    if fmt == "npz":
+        np.savez(path, keypoints=x, names=np.array([f"k{i}" for i in range(x.shape[1])]))
+    elif fmt == "npy":
+        np.save(path, x)
+    elif fmt == "h5":
+        import h5py
+
+        with h5py.File(path, "w") as f:
+            f["keypoints"] = x
+    else:
+        lines = ["frame,keypoint,x,y,z"]
+        for t in range(x.shape[0]):
+            for k in range(x.shape[1]):
+                lines.append(f"{t},{k},{x[t, k, 0]!r},{x[t, k, 1]!r},{x[t, k, 2]!r}")
+        path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("fmt", ["npz", "npy", "h5", "csv"])
+def test_3d_keypoints_through_every_reader(fmt, tmp_path):
+    x = chain3d(3, t=150, seed=7)
+    x[5, 1] = np.nan  # a missing keypoint in one frame
+    data = read_keypoints(_write(fmt, x, tmp_path / f"kp.{fmt}"))
+    assert data.keypoints.shape == (150, 4, 3)
+    np.testing.assert_allclose(data.keypoints, x, equal_nan=True)
+    result = infer_structure(data.keypoints)
+    np.testing.assert_array_equal(result.adjacency, chain_adjacency(3))
+
+
+def test_a_feature_model_says_it_reads_x_y_only(tiny_packaged):
+    from structure_learning.io import InputError
+
+    with pytest.raises(InputError, match="reads x-y keypoints only"):
+        infer_structure(chain3d(3, t=80), checkpoint=str(tiny_packaged))
