@@ -24,13 +24,23 @@ checkpoint: null
 
 # data options (structure_learning/corruption.py). `corrupt` changes the keypoints of the listed
 # parts once, at load time; `augment` draws fresh noise and missing keypoints for every training
-# batch of the models that read raw keypoints (relational)
+# batch of the models that read raw keypoints (relational). Keypoints may be 2-D or 3-D (spatial
+# files); noise, rotations and link lengths follow their dimension.
 corrupt:
   noise: 0.0        # Gaussian sigma as a fraction of the episode's mean link length
   missing: 0.0      # probability that a keypoint is missing (NaN) in a frame
   drop_frames: 0.0  # probability that a whole frame is missing
   n_frames: null    # resample every episode of the file to this many frames (T)
-  similarity: false # random rotation, scale (0.5x..2x) and translation of each scene
+  similarity: false # random rotation (3-D for x-y-z), scale (0.5x..2x) and translation of each scene
+  # a camera per listed episode (arms.camera.sample_view, from [seed, episode]), looking at the
+  # middle of the scene: the keypoints become its image [.., 2] (planar scenes are the plane
+  # z = 0; spatial ones are projected in 3-D; a 3-D file's other episodes keep their x-y)
+  camera:
+    enabled: false
+    tilt: [0, 0]          # degrees between image plane and plane of motion, uniform
+    azimuth: [0, 360]     # degrees, direction in the plane of the axis the camera tilts about
+    perspective: [0, 0]   # object extent / camera distance, uniform; 0 = orthographic
+    roll: [0, 360]        # degrees, turn of the image (with any azimuth: a turn of the scene)
   parts: [test]     # which of train, val, test
   seed: 0           # the same corruption for every training seed
 augment:
@@ -39,6 +49,14 @@ augment:
   similarity: false
   remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
   merge: 0.0        # probability that the next scene of the batch is set down beside one
+  # a fresh camera view per training episode and batch (keys as corrupt.camera), before the
+  # noise: the model trains on images [.., 2]; val and test stay as corrupt leaves them
+  camera:
+    enabled: false
+    tilt: [0, 0]
+    azimuth: [0, 360]
+    perspective: [0, 0]
+    roll: [0, 360]
 
 # per-keypoint input signals (structure_learning.features.FeatureConfig; its dataclass defaults
 # are the first, literal reading: per-signal scaling to [0, 1], stride 4)

@@ -144,11 +144,12 @@ def minmax_scale(
 def _raw_features(
     keypoints: np.ndarray, n_keypoints: np.ndarray | None, config: FeatureConfig
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Unscaled float64 signals {"xy", "jerk": [N, K, T', 2], "psd": [N, K, F, 2]} (zero at
-    padded keypoints) and the valid-keypoint mask [N, K] of keypoints [N, T, K, 2]."""
+    """Unscaled float64 signals {"xy", "jerk": [N, K, T', D], "psd": [N, K, F, D]} (zero at
+    padded keypoints) and the valid-keypoint mask [N, K] of keypoints [N, T, K, D]; D is 2
+    (what the feature models read) or 3 (spatial files, whose DataModules still carry them)."""
     kp = np.asarray(keypoints, dtype=np.float64)
-    if kp.ndim != 4 or kp.shape[-1] != 2:
-        raise ValueError(f"keypoints must be [N, T, K, 2]; got shape {kp.shape}")
+    if kp.ndim != 4 or kp.shape[-1] not in (2, 3):
+        raise ValueError(f"keypoints must be [N, T, K, 2] or [N, T, K, 3]; got shape {kp.shape}")
     n, t, k, _ = kp.shape
     if n_keypoints is None:
         valid = ~np.isnan(kp).any(axis=(1, 3))  # [N, K]

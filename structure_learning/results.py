@@ -38,7 +38,10 @@ def config_id(cfg: DictConfig) -> str:
     for key in CONFIG_ID_EXCLUDE:
         d.pop(key, None)
     for key in INACTIVE_UNLESS_SET:  # runs from before these options keep their id
-        if not any((d.get(key) or {}).get(k) for k in DATA_OPTION_KEYS):
+        group = d.get(key) or {}
+        if isinstance(group.get("camera"), dict) and not group["camera"].get("enabled"):
+            group.pop("camera")  # a camera that is off (the default) changes nothing
+        if not group.get("camera") and not any(group.get(k) for k in DATA_OPTION_KEYS):
             d.pop(key, None)
     d.pop("checkpoint", None)  # an evaluated checkpoint's seed is in its path
     text = json.dumps(d, sort_keys=True, default=str)

@@ -1,7 +1,9 @@
 """Small synthetic datasets in the schema of `arms.schema`, for tests and benchmarks.
 
 Planar serial chains moved by numpy forward kinematics (no MuJoCo): joint angles are sums of
-random sinusoids, link lengths fixed or (dynamic) oscillating. Families `chain3`, `chain4`,
+random sinusoids, link lengths fixed or (dynamic) oscillating. `dim=3` gives spatial chains:
+every link also gets an elevation out of the x-y plane (sums of sinusoids too), keypoints
+[T, K, 3] (attrs dim 3). Families `chain3`, `chain4`,
 `chain5` by number of links; the `fork` variant adds a rigid two-keypoint end effector.
 Splits: `seen` (every family in train, val and test), `unseen` (train and val on 3- and
 4-link chains, test on 5-link chains) and `tiny` (train = val = test, for overfitting).
@@ -16,8 +18,8 @@ from arms.schema import Episodes
 FAMILIES = (3, 4, 5)
 
 
-def _arm(rng: np.random.Generator, n_links: int, fork: bool, t: int, dynamic: bool):
-    """One arm: keypoints [T, k, 2] and links [(a, b)] in construction order, lengths [T, e]."""
+def _arm(rng: np.random.Generator, n_links: int, fork: bool, t: int, dynamic: bool, dim: int = 2):
+    """One arm: keypoints [T, k, dim] and links [(a, b)] in construction order, lengths [T, e]."""
     time = np.arange(t) / t
     base = rng.uniform(-1, 1, size=2)
     lengths = rng.uniform(0.2, 0.5, size=n_links)
@@ -34,7 +36,15 @@ def _arm(rng: np.random.Generator, n_links: int, fork: bool, t: int, dynamic: bo
     rel = amps * np.sin(2 * np.pi * freqs * time[:, None] + phases) + rng.uniform(-1, 1, n_links)
     angles = np.cumsum(rel, axis=1)  # [T, n_links], absolute link angles
     steps = seg[..., None] * np.stack([np.cos(angles), np.sin(angles)], -1)  # [T, n, 2]
-    joints = base + np.concatenate([np.zeros((t, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
+    if dim == 3:  # links leave the plane: an elevation per link, drawn after the planar draws
+        lift = rng.uniform(0.2, 0.8, n_links) * np.sin(
+            2 * np.pi * rng.integers(1, 4, n_links) * time[:, None] + rng.uniform(0, 6.3, n_links)
+        )
+        steps = np.concatenate(
+            [steps * np.cos(lift)[..., None], seg[..., None] * np.sin(lift)[..., None]], -1
+        )
+        base = np.append(base, 0.0)
+    joints = base + np.concatenate([np.zeros((t, 1, dim)), np.cumsum(steps, axis=1)], axis=1)
     links = [(a, a + 1) for a in range(n_links)]
     lens = [seg[:, a] for a in range(n_links)]
     kp = [joints]
@@ -42,7 +52,7 @@ def _arm(rng: np.random.Generator, n_links: int, fork: bool, t: int, dynamic: bo
         tip = joints[:, -1]
         for side in (-1.0, 1.0):
             off = angles[:, -1] + side * 0.6
-            finger = tip + 0.1 * np.stack([np.cos(off), np.sin(off)], -1)
+            finger = tip + 0.1 * np.stack([np.cos(off), np.sin(off)] + [0 * off] * (dim - 2), -1)
             kp.append(finger[:, None])
             links.append((n_links, n_links + len(kp) - 1))
             lens.append(np.full(t, 0.1))
@@ -56,19 +66,20 @@ def synthetic_episodes(
     dynamic: bool = False,
     n_objects: int = 1,
     forks: bool = True,
+    dim: int = 2,
 ) -> Episodes:
     """`n_per_family` episodes of each family (x 2 variants, or only plain chains without
-    `forks`), `n_objects` arms per episode."""
+    `forks`), `n_objects` arms per episode, keypoints of `dim` (2 or 3) coordinates."""
     rng = np.random.default_rng(seed)
     variants = (False, True) if forks else (False,)
     specs = [(n, fork) for n in FAMILIES for fork in variants for _ in range(n_per_family)]
     arms_per_ep = []
     for n_links, fork in specs:
-        arms_per_ep.append([_arm(rng, n_links, fork, t, dynamic) for _ in range(n_objects)])
+        arms_per_ep.append([_arm(rng, n_links, fork, t, dynamic, dim) for _ in range(n_objects)])
     k_max = max(sum(a[0].shape[1] for a in arms) for arms in arms_per_ep)
     e_max = max(sum(len(a[1]) for a in arms) for arms in arms_per_ep)
     n = len(specs)
-    keypoints = np.full((n, t, k_max, 2), np.nan, np.float32)
+    keypoints = np.full((n, t, k_max, dim), np.nan, np.float32)
     adjacency = np.zeros((n, k_max, k_max), np.uint8)
     object_id = np.full((n, k_max), -1, np.int16)
     links = np.full((n, e_max, 2), -1, np.int16)
@@ -77,7 +88,7 @@ def synthetic_episodes(
     for e, arms in enumerate(arms_per_ep):
         kp, ln, ll, oid, off = [], [], [], [], 0
         for o, (akp, alinks, alens) in enumerate(arms):
-            shift = np.array([3.0 * o, 0.0])  # objects side by side
+            shift = np.array([3.0 * o, 0.0, 0.0][:dim])  # objects side by side
             kp.append(akp + shift)
             ln += [(a + off, b + off) for a, b in alinks]
             ll.append(alens)
@@ -121,7 +132,12 @@ def synthetic_episodes(
             "seed": np.arange(n, dtype=np.int64) + seed * 100_000,
         },
         splits={"seen": seen, "unseen": unseen, "tiny": tiny},
-        attrs={"config": "synthetic: structure_learning.synthetic", "versions": ""},
+        attrs={
+            "config": "synthetic: structure_learning.synthetic",
+            "versions": "",
+            "dim": dim,
+            "motion": "planar" if dim == 2 else "spatial",
+        },
     )
 
 

@@ -84,6 +84,8 @@ def build_datamodule(
         seed=int(cfg.seed),
         corrupt=_container(cfg.get("corrupt")),
         augment=_container(cfg.get("augment")),
+        # models of raw positions read 3-D keypoints too; the feature models x-y only
+        dims=(2, 3) if set(MODELS[name][0].inputs) <= {"keypoints", "mask"} else (2,),
     )
     try:
         augmenting = augment_spec(_container(cfg.get("augment"))).active

@@ -1,14 +1,15 @@
 """Corruptions and symmetries of keypoint scenes, for augmentation and robustness evaluation.
 
-Every function takes keypoints [..., T, K, 2] (NaN = missing or padding), the number of valid
-keypoints where it matters, and a numpy Generator, and returns a new array; inputs are never
-modified. Scales are relative to the scene, so one setting means the same on any dataset:
+Every function takes keypoints [..., T, K, D] (D = 2: x-y, or 3: x-y-z; NaN = missing or
+padding), the number of valid keypoints where it matters, and a numpy Generator, and returns a
+new array; inputs are never modified. Scales are relative to the scene, so one setting means the same on any dataset:
 
     add_noise(kp, sigma, link_scale, rng)   Gaussian noise, sigma as a fraction of link_scale
     drop_keypoints(kp, rate, rng)           each (frame, keypoint) missing with prob. `rate`
     drop_frames(kp, rate, rng)              whole frames removed (the sequence gets shorter)
     resample_frames(kp, n_frames)           another frame rate or length T, linear in time
-    random_similarity(kp, rng, ...)         rotation, uniform scale and translation
+    random_similarity(kp, rng, ...)         rotation (3-D for D = 3), uniform scale and translation
+    random_rotation(rng, d)                 a uniform random rotation matrix [d, d]
     interpolate_gaps(x, missing)            fill missing positions linearly in time, in place
 """
 
@@ -20,7 +21,7 @@ import numpy as np
 def mean_link_length(keypoints: np.ndarray, links: np.ndarray) -> float:
     """Mean over frames and links of the distance between linked keypoints.
 
-    keypoints [T, K, 2]; links [E, 2] (rows with -1 are padding)."""
+    keypoints [T, K, D]; links [E, 2] (rows with -1 are padding)."""
     links = links[(links >= 0).all(1)]
     if len(links) == 0:
         raise ValueError("no links given")
@@ -82,27 +83,43 @@ def resample_frames(keypoints: np.ndarray, n_frames: int) -> np.ndarray:
     return (a * (1 - w) + b * w).astype(keypoints.dtype)
 
 
+def random_rotation(rng: np.random.Generator, d: int = 2) -> np.ndarray:
+    """A rotation [d, d] uniform over the rotations of the plane (d = 2: one angle) or of space
+    (d = 3: the QR decomposition of a Gaussian matrix with its signs fixed, det +1)."""
+    if d == 2:
+        angle = rng.uniform(0, 2 * np.pi)
+        c, s = np.cos(angle), np.sin(angle)
+        return np.array([[c, -s], [s, c]])
+    if d != 3:
+        raise ValueError(f"rotations of {d}-D keypoints are not supported; D is 2 or 3")
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))  # Haar-uniform over O(3)
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]  # a reflection made a rotation: still uniform over SO(3)
+    return q
+
+
 def random_similarity(
     keypoints: np.ndarray,
     rng: np.random.Generator,
     scale_range: tuple[float, float] = (0.5, 2.0),
     shift: float = 1.0,
 ) -> np.ndarray:
-    """Rotate by a uniform angle, scale by a log-uniform factor, translate by up to `shift`."""
-    angle = rng.uniform(0, 2 * np.pi)
+    """Rotate by a uniform rotation (an angle in the plane, a 3-D rotation for D = 3), scale by
+    a log-uniform factor, translate by up to `shift` along every axis."""
+    d = keypoints.shape[-1]
+    rot = random_rotation(rng, d)  # D = 2: one draw, as before 3-D keypoints existed
     scale = np.exp(rng.uniform(np.log(scale_range[0]), np.log(scale_range[1])))
-    c, s = np.cos(angle), np.sin(angle)
-    rot = scale * np.array([[c, -s], [s, c]])
-    offset = rng.uniform(-shift, shift, size=2)
-    return (keypoints @ rot.T + offset).astype(keypoints.dtype)
+    offset = rng.uniform(-shift, shift, size=d)
+    return (keypoints @ (scale * rot).T + offset).astype(keypoints.dtype)
 
 
 def interpolate_gaps(x: np.ndarray, missing: np.ndarray) -> np.ndarray:
-    """Fill the positions `missing` [T, K] of x [T, K, 2] in place by linear interpolation over
+    """Fill the positions `missing` [T, K] of x [T, K, D] in place by linear interpolation over
     time (the nearest value at the ends); each keypoint needs one frame that is not missing."""
     t = np.arange(x.shape[0])
     for i in np.flatnonzero(missing.any(axis=0)):  # one keypoint at a time: own valid frames
         ok = ~missing[:, i]
-        for c in range(2):
+        for c in range(x.shape[-1]):
             x[~ok, i, c] = np.interp(t[~ok], t[ok], x[ok, i, c])
     return x

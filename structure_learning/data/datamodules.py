@@ -1,6 +1,12 @@
 """Lightning DataModules: pair-level (one sample per keypoint pair) and object-level (one per
 episode). Both read train, val and test of one split of one dataset file; features are
-computed once per file and batches are gathered from the per-episode tensors by indexing."""
+computed once per file and batches are gathered from the per-episode tensors by indexing.
+
+Keypoints are [.., D] with D = 2 (planar files, camera images) or 3 (spatial files). `dims`
+says which D the model reads: the thesis feature models (x-y, jerk, PSD; every pair-level
+model and the transformer) read 2-D only and get a one-line DataError for a 3-D file, checked
+after `corrupt` (a camera makes a 3-D file 2-D); models of raw keypoints (relational) read
+both."""
 
 from __future__ import annotations
 
@@ -39,7 +45,7 @@ log = logging.getLogger(__name__)
 class PairBatches(Dataset):
     """Indexed by a list of sample numbers; returns the whole batch as a dict of tensors.
 
-    Keys: xy, jerk [B, 2, T, 2]; psd [B, 2, F, 2]; label float [B]; episode, i, j int64 [B];
+    Keys: xy, jerk [B, 2, T, 2]; psd [B, 2, F, 2] (2-D data only); label float [B]; episode, i, j int64 [B];
     with context also ctx_xy, ctx_jerk [U, K, T, 2], ctx_psd [U, K, F, 2], ctx_valid [U, K]
     and ctx_index [B] for the U distinct episodes of the batch.
     """
@@ -79,8 +85,9 @@ class PairBatches(Dataset):
 
 class ObjectBatches(Dataset):
     """Indexed by a list of sample numbers (episodes of the part); returns a batch dict:
-    xy, jerk [B, K, T, 2]; psd [B, K, F, 2]; mask bool [B, K]; adjacency float [B, K, K];
-    episode int64 [B]; keypoints [B, K, T_raw, 2], raw positions (NaN in padding)."""
+    xy, jerk [B, K, T, D]; psd [B, K, F, D]; mask bool [B, K]; adjacency float [B, K, K];
+    episode int64 [B]; keypoints [B, K, T_raw, D], raw positions (NaN in padding; [.., 2]
+    when augment.camera views the training scenes)."""
 
     def __init__(self, tensors: EpisodeTensors, episodes: np.ndarray, augment=None, scale=None):
         self.t = tensors
@@ -135,8 +142,10 @@ class EpisodeDataModule(L.LightningDataModule):
         seed: int = 0,
         corrupt: dict | None = None,
         augment: dict | None = None,
+        dims: tuple[int, ...] = (2,),
     ):
         super().__init__()
+        self.dims = tuple(int(d) for d in dims)  # keypoint dimensions the model reads
         self.path = Path(path)
         self.split = split
         self.features = dict(features or {})
@@ -163,6 +172,7 @@ class EpisodeDataModule(L.LightningDataModule):
         if self.corrupt.active:
             self.episodes = corrupt_episodes(self.episodes, self.parts, self.corrupt)
             log.info("corrupted the keypoints: %s", self.corrupt.describe())
+        self._check_dim(self.episodes["keypoints"].shape[-1])
         self.features = fit_feature_ranges(self.episodes, self.parts, self.features)
         self.tensors = episode_tensors(self.episodes, self.features, self.path)
         self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
@@ -173,6 +183,16 @@ class EpisodeDataModule(L.LightningDataModule):
             self.split,
             *(counts[p] for p in SPLIT_PARTS),
             *(len(self.parts[p]) for p in SPLIT_PARTS),
+        )
+
+    def _check_dim(self, dim: int) -> None:
+        if dim in self.dims:
+            return
+        raise DataError(
+            f"{self.path.name} holds {dim}-D keypoints [T, K, {dim}]; this model reads the "
+            f"thesis' {'/'.join(map(str, self.dims))}-D features (x-y, jerk, PSD): train "
+            f"model=relational (or rigidity) on it, or view it through a camera "
+            f"(corrupt.camera.enabled=true corrupt.parts=[train,val,test])"
         )
 
     def _dataset(self, part: str) -> Dataset:
@@ -191,7 +211,9 @@ class EpisodeDataModule(L.LightningDataModule):
 
     @property
     def pair_counts(self) -> dict[str, int]:
-        return pair_counts(self.tensors.n_keypoints.numpy(), {p: self.parts[p] for p in SPLIT_PARTS})
+        return pair_counts(
+            self.tensors.n_keypoints.numpy(), {p: self.parts[p] for p in SPLIT_PARTS}
+        )
 
     def _loader(self, part: str, shuffle: bool) -> DataLoader:
         ds = self.datasets[part]

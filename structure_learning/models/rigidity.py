@@ -14,8 +14,9 @@ A limit of the measure: cv divides by the mean distance, so two objects far apar
 with how far they move can look rigidly joined; the fitted threshold and the tree variant's
 per-object trees do not change that.
 
-Every function works on one episode [T, K, 2] or a batch [N, T, K, 2]; NaN keypoints (padding)
-are ignored frame by frame, and pairs with a padded keypoint get cv = inf.
+Every function works on one episode [T, K, D] or a batch [N, T, K, D] (D = 2 planar, 3
+spatial); NaN keypoints (padding) are ignored frame by frame, and pairs with a padded keypoint
+get cv = inf.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ NON_TREE_FACTOR = 0.49
 def distance_cv(keypoints: np.ndarray) -> np.ndarray:
     """Coefficient of variation of every pairwise distance over time.
 
-    keypoints: [T, K, 2] or [N, T, K, 2]. Returns [K, K] or [N, K, K], symmetric, zero
+    keypoints: [T, K, D] or [N, T, K, D]. Returns [K, K] or [N, K, K], symmetric, zero
     diagonal; inf where a keypoint has fewer than two valid frames and between two keypoints
     that both stand still.
     """
@@ -48,10 +49,12 @@ def distance_cv(keypoints: np.ndarray) -> np.ndarray:
     single = x.ndim == 3
     if single:
         x = x[None]
-    if x.ndim != 4 or x.shape[-1] != 2:
-        raise ValueError(f"keypoints must be [T, K, 2] or [N, T, K, 2], got {x.shape}")
-    # d: [N, T, K, K]; x and y apart, which keeps the temporaries at [N, T, K, K]
+    if x.ndim != 4 or x.shape[-1] not in (2, 3):
+        raise ValueError(f"keypoints must be [T, K, D] or [N, T, K, D], D = 2 or 3, got {x.shape}")
+    # d: [N, T, K, K]; coordinates apart, which keeps the temporaries at [N, T, K, K]
     d = np.hypot(x[..., :, None, 0] - x[..., None, :, 0], x[..., :, None, 1] - x[..., None, :, 1])
+    if x.shape[-1] == 3:  # spatial keypoints: z as well
+        d = np.hypot(d, x[..., :, None, 2] - x[..., None, :, 2])
     if np.isnan(d).any():  # padding or missing frames: statistics over valid frames only
         n = (~np.isnan(d)).sum(axis=1)  # [N, K, K]
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -76,7 +76,23 @@ def compose_train(overrides: list[str], data_dir: Path, out_dir: Path):
 def make_cfg(data_dir, tmp_path):
     def make(model: str, *overrides: str, out: str = "run", data: Path | None = None):
         return compose_train(
-            [f"model={model}", *SMALL_NETS[model], *overrides], data or data_dir, tmp_path / out
+            [f"model={model}", *SMALL_NETS.get(model, []), *overrides],
+            data or data_dir,
+            tmp_path / out,
         )
 
     return make
+
+
+@pytest.fixture(scope="session")
+def spatial_dir(tmp_path_factory) -> Path:
+    """spatial_fixed.h5 from the generator itself: 3-D arms, 2 episodes per sub-structure of
+    the eight spatial families, 48 frames, splits seen and unseen (a second or two)."""
+    from arms.dataset import generate_dataset
+
+    d = tmp_path_factory.mktemp("sl_spatial")
+    overrides = ["dataset=spatial_fixed", "episodes_per_structure=2", "T=48", "workers=1",
+                 "progress=false", f"out={d / 'spatial_fixed.h5'}"]  # fmt: skip
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        generate_dataset(compose("arms", overrides=overrides), quiet=True)
+    return d

@@ -256,3 +256,36 @@ def test_help_lists_the_trainer_groups_only():
     assert sorted(listed) == sorted(own) and "dataset" not in listed
     models = sorted(p.stem for p in (CONF_DIR / "model").glob("*.yaml"))
     assert "model: " + ", ".join(models) in groups
+
+
+SPATIAL = ["data.file=spatial_fixed.h5", "data.name=spatial_fixed", "logger=none",
+           "trainer=quick", "trainer.max_epochs=1", "trainer.limit_train_batches=2"]  # fmt: skip
+
+
+def test_relational_and_rigidity_train_on_3d_keypoints(make_cfg, spatial_dir, tmp_path):
+    metrics, objects = train(make_cfg("relational", *SPATIAL, data=spatial_dir))
+    assert metrics["data"] == "spatial_fixed" and 0.0 <= metrics["test"]["f1"] <= 1.0
+    assert objects["datamodule"].tensors.keypoints.shape[-1] == 3
+    with h5py.File(tmp_path / "run" / "predictions.h5") as f:
+        assert f["keypoints"].shape[-1] == 3
+    # fresh 3-D turns, noise and merged scenes per batch; a camera view of each training scene
+    aug = ["augment.similarity=true", "augment.noise=0.02", "augment.merge=0.5",
+           "augment.camera.enabled=true", "augment.camera.tilt=[0,60]"]  # fmt: skip
+    metrics, _ = train(make_cfg("relational", *SPATIAL, *aug, data=spatial_dir, out="aug"))
+    assert 0.0 <= metrics["test"]["f1"] <= 1.0
+    # the physics baseline measures distances in 3-D: rigid links keep theirs exactly
+    metrics, _ = train(make_cfg("rigidity", *SPATIAL, data=spatial_dir, out="rig"))
+    assert metrics["test"]["recall"] == 1.0
+
+
+@pytest.mark.parametrize("model", ["transformer", "lstm_baseline"])
+def test_feature_models_refuse_3d_keypoints_in_one_line(make_cfg, spatial_dir, model):
+    with pytest.raises(DataError, match="holds 3-D keypoints") as err:
+        train(make_cfg(model, *SPATIAL, data=spatial_dir))
+    assert "\n" not in str(err.value) and "model=relational" in str(err.value)
+    # seen through a camera, the scenes are 2-D images the feature models read
+    camera = ["corrupt.camera.enabled=true", "corrupt.camera.tilt=[0,45]",
+              "corrupt.parts=[train,val,test]", "trainer.fast_dev_run=true"]  # fmt: skip
+    metrics, objects = train(make_cfg(model, *SPATIAL, *camera, data=spatial_dir))
+    assert objects["datamodule"].tensors.keypoints.shape[-1] == 2
+    assert "camera tilt 0-45" in metrics["corrupt"]
