@@ -4,6 +4,7 @@
     python -m structure_learning.evaluate missing RUN_DIR... --rates 0 0.1 0.2 0.4
     python -m structure_learning.evaluate frames RUN_DIR... --lengths 200 100 50 25
     python -m structure_learning.evaluate size RUN_DIR... --data data/scaling.h5 data/multi3_fixed.h5
+    python -m structure_learning.evaluate view RUN_DIR... --tilts 0 15 30 45 60 --perspective 0 0.3
 
 Each RUN_DIR is a run of `train.py` (its config.yaml, metrics.json and, for trained models,
 checkpoints/best.ckpt). Every (run, setting) is one `train.py checkpoint=<best.ckpt>` evaluation,
@@ -14,9 +15,14 @@ the cv threshold they fitted on clean data), `missing` takes each keypoint out o
 the given probability (`corrupt.missing`: NaN, interpolated in time for the feature models),
 `frames` resamples every test clip to T frames (`corrupt.n_frames`: the same motion seen at
 another frame rate); `size` scores every episode of other files
-(`data.split=all`), e.g. longer arms and scenes with more arms. The summary (mean and sample std
-of F1 over the seeds of each source cell) goes to --out as evaluate.json, evaluate.md and a
-figure: F1 against the setting, or F1 against the number of keypoints K.
+(`data.split=all`), e.g. longer arms and scenes with more arms; `view` sees every test scene
+through a camera (`corrupt.camera`): each (tilt, perspective) of the grid is a setting, the tilt
+fixed, the azimuth uniform and the image rolled at random (the same as a random turn of the
+scene in its plane), drawn per episode; planar scenes are the plane z = 0, the scenes of a run
+trained on a spatial file are projected in 3-D. The summary (mean and sample std of F1 over the
+seeds of each source cell) goes to --out as evaluate.json, evaluate.md and a figure: F1
+against the setting (`view`: against tilt, one line per perspective), or F1 against the number
+of keypoints K.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ import yaml
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from structure_learning.corruption import corruption
 from structure_learning.data import DataError
 from structure_learning.report_runs import RunError, Stat, load_run
 
@@ -51,6 +58,16 @@ CORRUPTIONS = {
         "n_frames", int, "frames per test clip, T (resampled)", "frames per clip, T", 1,
     ),
 }  # fmt: skip
+
+
+#: `view`: a setting is (tilt in degrees, perspective); what a column means
+VIEW = "camera tilt (deg) and perspective (extent / distance); azimuth and roll uniform"
+
+
+def view_camera(tilt: float, perspective: float) -> dict:
+    """The `corrupt.camera` of one `view` setting."""
+    return {"enabled": True, "tilt": [float(tilt)] * 2, "azimuth": [0.0, 360.0],
+            "perspective": [float(perspective)] * 2, "roll": [0.0, 360.0]}  # fmt: skip
 
 
 #: what a run's config.yaml may ask Hydra to build (what conf/ names): a run directory may come
@@ -149,6 +166,8 @@ def _setting_cfg(
                 )
             # the DataModule still computes the features: keep its Welch segment within T
             cfg.features.nperseg = int(value)
+    elif kind == "view":
+        cfg.corrupt.camera = view_camera(*value)
     else:
         path = Path(value).resolve()
         if not path.is_file():
@@ -171,7 +190,14 @@ def _reads_features(model: str) -> bool:
 def _setting_name(kind: str, value) -> str:
     if kind in CORRUPTIONS:
         return f"{kind}={float(value):g}"
+    if kind == "view":
+        return f"tilt={float(value[0]):g},perspective={float(value[1]):g}"
     return f"data={Path(value).stem}"
+
+
+def view_grid(tilts: Sequence[float], perspectives: Sequence[float]) -> list[tuple[float, float]]:
+    """Every (tilt, perspective) combination, perspective by perspective."""
+    return [(float(t), float(p)) for p in perspectives for t in tilts]
 
 
 def evaluate_runs(
@@ -196,7 +222,7 @@ def evaluate_runs(
     if not sources:
         raise EvaluateError("no run directories given")
     jobs = [(d, metrics, cfg, False) for d, metrics, cfg in sources]
-    if refit_physics and kind in CORRUPTIONS:
+    if refit_physics and (kind in CORRUPTIONS or kind == "view"):
         jobs += [(d, m, c, True) for d, m, c in sources if m["model"] in PHYSICS]
     results = []
     for d, metrics, cfg, refit in jobs:
@@ -218,6 +244,8 @@ def evaluate_runs(
                 source["model"] = metrics["model"] + " refit"
             results.append((source, name, result))
     summary = summarise(results, kind, [_setting_name(kind, v) for v in values])
+    if kind == "view":  # the figure's axes: tilt, and a line per perspective
+        summary["views"] = [{"tilt": float(t), "perspective": float(p)} for t, p in values]
     summary["command"] = "python -m structure_learning.evaluate " + " ".join(sys.argv[1:])
     write_summary(summary, out)
     return summary
@@ -230,7 +258,12 @@ def _training_options(cfg) -> str:
         node = cfg.get(group) or {}
         if group == "corrupt" and "train" not in list(node.get("parts") or []):
             continue
-        out += [f"{group}.{k}={v}" for k, v in node.items() if k not in ("parts", "seed") and v]
+        for k, v in node.items():
+            if k == "camera":  # a block of its own: named when it is on
+                if v and v.get("enabled"):
+                    out.append(f"{group}.{corruption({'camera': dict(v)}).camera.describe()}")
+            elif k not in ("parts", "seed") and v:
+                out.append(f"{group}.{k}={v}")
     return " ".join(out)
 
 
@@ -289,6 +322,7 @@ def write_summary(summary: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     settings = summary["settings"]
     what = CORRUPTIONS[summary["kind"]][2] if summary["kind"] in CORRUPTIONS else ""
+    what = VIEW if summary["kind"] == "view" else what
     md = [
         f"Test F1 % (mean ± sample std over seeds) of each trained cell; columns: "
         f"{what or 'the evaluation file (every episode)'}. `{summary.get('command', '')}`",
@@ -315,6 +349,37 @@ def write_summary(summary: dict, out: Path) -> None:
     _figure(summary, out / "evaluate.png")
 
 
+def _lines(summary: dict) -> tuple[str, list[tuple[str, list, list[dict]]]]:
+    """(x-axis label, [(label, xs, F1 stats)]) of the figure: one line per row (`view`: per
+    row and perspective, against tilt); settings without a score are left out."""
+    kind, settings = summary["kind"], summary["settings"]
+    lines = []
+    for row in summary["rows"]:
+        if kind == "view":
+            views = summary["views"]
+            xlabel = "camera tilt, degrees (azimuth and roll uniform)"
+            for p in dict.fromkeys(v["perspective"] for v in views):
+                cells = [(v["tilt"], row["f1"][s]) for v, s in zip(views, settings)
+                         if v["perspective"] == p]  # fmt: skip
+                lines.append((f"{_label(row)}, perspective {p:g}", cells))
+            continue
+        if kind in CORRUPTIONS:
+            xlabel, factor = CORRUPTIONS[kind][3:]
+            cells = [(factor * float(s.split("=")[1]), row["f1"][s]) for s in settings]
+        else:
+            xlabel = "keypoints in the scene, K"
+            items = sorted(row["f1_by_n_keypoints"].items(), key=lambda kv: int(kv[0]))
+            cells = [(int(k), v) for k, v in items]
+        lines.append((_label(row), cells))
+    out = []
+    for label, cells in lines:
+        ok = [(x, st) for x, st in cells if st["mean"] is not None]
+        if ok:
+            xs, stats = zip(*ok)
+            out.append((label, list(xs), list(stats)))
+    return (xlabel if summary["rows"] else ""), out
+
+
 def _figure(summary: dict, path: Path) -> None:
     import matplotlib
 
@@ -322,24 +387,12 @@ def _figure(summary: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for row in summary["rows"]:
-        if summary["kind"] in CORRUPTIONS:
-            label, factor = CORRUPTIONS[summary["kind"]][3:]
-            xs = [factor * float(s.split("=")[1]) for s in summary["settings"]]
-            stats = [row["f1"][s] for s in summary["settings"]]
-            ax.set_xlabel(label)
-        else:
-            items = sorted(row["f1_by_n_keypoints"].items(), key=lambda kv: int(kv[0]))
-            xs = [int(k) for k, _ in items]
-            stats = [v for _, v in items]
-            ax.set_xlabel("keypoints in the scene, K")
-        ok = [(x, s) for x, s in zip(xs, stats) if s["mean"] is not None]
-        if not ok:
-            continue
-        x, s = zip(*ok)
-        mean = [v["mean"] for v in s]
-        err = [v["std"] or 0.0 for v in s]
-        ax.errorbar(x, mean, yerr=err, marker="o", capsize=3, label=_label(row))
+    xlabel, lines = _lines(summary)
+    for label, xs, stats in lines:
+        mean = [v["mean"] for v in stats]
+        err = [v["std"] or 0.0 for v in stats]
+        ax.errorbar(xs, mean, yerr=err, marker="o", capsize=3, label=label)
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("test F1")
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
@@ -393,7 +446,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="dataset files (.h5)",
     )
     size.add_argument("--out", default="reports/size")
+    view = sub.add_parser("view", help="F1 against camera tilt and perspective on the test part")
+    view.add_argument("runs", nargs="+", help="train.py run directories")
+    view.add_argument(
+        "--tilts", metavar="DEG", nargs="+", type=float, default=[0, 15, 30, 45, 60],
+        help="camera tilts, degrees between the image plane and the plane of motion",
+    )  # fmt: skip
+    view.add_argument(
+        "--perspective", metavar="P", nargs="+", type=float, default=[0, 0.3],
+        help="perspective strengths, object extent / camera distance (0 = orthographic)",
+    )  # fmt: skip
+    view.add_argument("--out", default="reports/view")
+    view.add_argument("--refit-physics", action="store_true", help=refit_help)
     args = parser.parse_args(argv)
+    if args.kind == "view":
+        if any(not 0 <= t < 90 for t in args.tilts):
+            parser.exit(2, "error: camera tilts must be in [0, 90) degrees\n")
+        if any(not 0 <= p < 1 for p in args.perspective):
+            parser.exit(2, "error: perspectives must be in [0, 1)\n")
+        args.values = view_grid(args.tilts, args.perspective)
     values = args.values
     if args.kind == "noise" and any(s < 0 for s in values):
         parser.exit(2, "error: noise sigmas must be >= 0\n")

@@ -152,3 +152,74 @@ def test_report_leaves_evaluations_out_of_the_tables(runs, tmp_path):
     doc = build_report([out["rigidity"], tmp_path / "ev"], tmp_path / "report", n_samples=1)
     assert doc["n_runs"] == 1  # the training run only
     assert any("1 evaluations of trained checkpoints" in note for note in doc["skipped"])
+
+
+@pytest.fixture(scope="module")
+def spatial_run(runs):
+    """A relational run trained on a 3-D synthetic file (x-y-z keypoints)."""
+    from arms.schema import write_episodes
+    from structure_learning.synthetic import synthetic_episodes
+
+    root, _, _ = runs
+    data = root / "spatial_data"
+    write_episodes(data / "spatial.h5", synthetic_episodes(3, 60, seed=2, dim=3), overwrite=True)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(
+            "train",
+            overrides=["model=relational", f"paths.data_dir={data}", "data.file=spatial.h5",
+                       "data.name=spatial", f"paths.output_dir={root / 'relational_3d'}",
+                       "features.nperseg=16", "model.net.hidden=8", "model.net.message_layers=1",
+                       "trainer=quick", "trainer.max_epochs=2", "trainer.limit_train_batches=2",
+                       "augment.camera.enabled=true", "augment.camera.tilt=[0,30]"],
+        )  # fmt: skip
+    train(cfg)
+    return root / "relational_3d"
+
+
+def test_view_scores_every_tilt_and_perspective_of_planar_and_spatial_runs(
+    runs, spatial_run, tmp_path, capsys
+):
+    import h5py
+
+    root, data, out = runs
+    runs_in = [str(out["relational"]), str(out["rigidity"]), str(spatial_run)]
+    assert main(["view", *runs_in, "--tilts", "0", "60", "--perspective", "0", "0.3",
+                 "--out", str(tmp_path)]) == 0  # fmt: skip
+    summary = json.loads((tmp_path / "evaluate.json").read_text())
+    names = ["tilt=0,perspective=0", "tilt=60,perspective=0",
+             "tilt=0,perspective=0.3", "tilt=60,perspective=0.3"]  # fmt: skip
+    assert summary["settings"] == names and summary["kind"] == "view"
+    assert [(v["tilt"], v["perspective"]) for v in summary["views"]] == [
+        (0, 0), (60, 0), (0, 0.3), (60, 0.3)
+    ]  # fmt: skip
+    rows = {(r["model"], r["data"]): r for r in summary["rows"]}
+    # a frontal orthographic view turns and shifts the scene only: the clean scores stay
+    for run, key in [(out["rigidity"], ("rigidity", "unseen")),
+                     (out["relational"], ("relational", "unseen"))]:  # fmt: skip
+        clean = json.loads((run / "metrics.json").read_text())["test"]["f1"]
+        assert rows[key]["f1"]["tilt=0,perspective=0"]["mean"] == pytest.approx(clean, abs=0.02)
+    # rigid links are no longer rigid in a tilted image: the physics baseline loses links
+    rig = rows[("rigidity", "unseen")]["f1"]
+    assert rig["tilt=60,perspective=0.3"]["mean"] < rig["tilt=0,perspective=0"]["mean"] - 0.05
+    assert rows[("relational", "spatial")]["trained_with"].startswith("augment.camera tilt 0-30")
+    one = tmp_path / "runs" / spatial_run.name / "tilt=60,perspective=0.3"
+    m = json.loads((one / "metrics.json").read_text())
+    clean = json.loads((spatial_run / "metrics.json").read_text())
+    assert m["corrupt"].startswith("camera tilt 60 azimuth 0-360 perspective 0.3 roll 0-360")
+    assert m["test"]["n_pairs"] == clean["test"]["n_pairs"] and m["data"] == "spatial"
+    with h5py.File(one / "predictions.h5") as f:
+        assert f["keypoints"].shape[-1] == 2  # the 3-D scenes, projected
+    assert (tmp_path / "evaluate.png").is_file()
+    assert "camera tilt (deg) and perspective" in (tmp_path / "evaluate.md").read_text()
+    capsys.readouterr()
+    main(["view", str(out["rigidity"]), "--tilts", "0", "60", "--perspective", "0",
+          "--out", str(tmp_path)])  # fmt: skip
+    assert capsys.readouterr().out.count("done before") == 2
+    for argv, message in [
+        (["view", str(out["rigidity"]), "--tilts", "90"], "tilts must be in [0, 90)"),
+        (["view", str(out["rigidity"]), "--perspective", "1"], "perspectives must be in [0, 1)"),
+    ]:
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--out", str(tmp_path / "o")])
+        err = capsys.readouterr().err.strip()
+        assert exc.value.code == 2 and message in err and len(err.splitlines()) == 1
