@@ -63,11 +63,15 @@ def content_config(cfg: DictConfig | dict) -> dict:
     """The part of the config that determines the file's content (stored in attrs['config']).
 
     A camera that is off is left out, so such a file's config is that of a file made before
-    the camera option existed.
+    the camera option existed; so are `max_joint_range: null` and `motion_scale: 1`.
     """
     d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
     if not (d.get("camera") or {}).get("enabled", False):
         d.pop("camera", None)
+    if d.get("max_joint_range", None) is None:  # at their defaults: the config of before
+        d.pop("max_joint_range", None)
+    if float(d.get("motion_scale", 1.0)) == 1.0:
+        d.pop("motion_scale", None)
     return {k: v for k, v in d.items() if k not in RUN_KEYS}
 
 
@@ -102,6 +106,11 @@ def validate(cfg) -> None:
         raise UserError("chunk_size and batch must be at least 1")
     if float(cfg["min_joint_range"]) < 0 or float(cfg["max_ik_error"]) <= 0:
         raise UserError("min_joint_range must be >= 0 and max_ik_error > 0")
+    low, high, scale = _joint_motion(cfg)
+    if high is not None and high < low:
+        raise UserError(f"max_joint_range={high} is below min_joint_range={low}")
+    if not scale > 0:
+        raise UserError(f"motion_scale={scale} must be positive")
     if not isinstance(cfg.get("free_base", False), bool):
         raise UserError(f"free_base={cfg['free_base']}; use true or false")
     amp, yaw = _base_motion(cfg)
@@ -180,6 +189,17 @@ def check_output(path: Path, overwrite: bool) -> None:
         raise UserError(f"cannot write {path}: {err.strerror or err}") from None
 
 
+def _joint_motion(cfg) -> tuple[float, float | None, float]:
+    """(min_joint_range, max_joint_range or None, motion_scale); files made before the last two
+    keys have neither (no upper limit, scale 1)."""
+    high = cfg.get("max_joint_range")
+    return (
+        float(cfg["min_joint_range"]),
+        None if high is None else float(high),
+        float(cfg.get("motion_scale", 1.0)),
+    )
+
+
 def _base_motion(cfg) -> tuple[float, float]:
     """(amplitude, yaw) of a free base; files made before the option have neither key."""
     bm = cfg.get("base_motion") or {}
@@ -202,7 +222,9 @@ def settings(cfg) -> Settings:
         length_min=float(cfg["link_length"]["min"]),
         length_max=float(cfg["link_length"]["max"]),
         slide_amplitude=tuple(float(x) for x in cfg["slide_amplitude"]),
-        min_joint_range=float(cfg["min_joint_range"]),
+        min_joint_range=_joint_motion(cfg)[0],
+        max_joint_range=_joint_motion(cfg)[1],
+        motion_scale=_joint_motion(cfg)[2],
         max_ik_error=float(cfg["max_ik_error"]),
         permute=bool(cfg["permute"]),
         spatial=is_spatial(cfg),

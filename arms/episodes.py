@@ -40,6 +40,8 @@ class Settings:
     length_max: float = 0.4
     slide_amplitude: tuple[float, float] = (0.13, 0.18)  # of the longest link
     min_joint_range: float = 0.3
+    max_joint_range: float | None = None  # rad; every hinge moves at most this (None: no limit)
+    motion_scale: float = 1.0  # of the amplitudes of the tip path and posture (arms.motion)
     min_length_change: float = 0.1
     max_ik_error: float = 0.02  # of the reach
     max_loop_residual: float = 1e-9  # metres
@@ -201,7 +203,7 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
         tip0 = d.site_xpos[sm.tip_sites[o], :D].copy()
         nz = len(bp.free_hinges)
         targets[:, o], posture[:, o, :nz] = path(
-            rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz]
+            rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz], st.motion_scale
         )
     if st.free_base:  # drawn last, so the arms, paths and postures are those of a fixed base
         for o, bp in enumerate(bps):
@@ -300,7 +302,7 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
     sm, bps = dr.scene, dr.bps
     kp, links, obj, spine_cols, types = [], [], [], [], []
     offset = 0
-    ik_err, loop_res, jr_min = 0.0, 0.0, np.inf
+    ik_err, loop_res, jr_min, jr_max = 0.0, 0.0, np.inf, 0.0
     ok = True
     for o, bp in enumerate(bps):
         pos = rec[:, sm.keypoint_sites[o]]  # [T, k, D]
@@ -317,9 +319,11 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
         hinges = list(sm.hinge_qpos[o].values())
         rng_ = np.ptp(qrec[:, hinges], axis=0)
         jr_min = min(jr_min, float(rng_.min()))
+        jr_max = max(jr_max, float(rng_.max()))
     for a, c in sm.loop_sites:
         loop_res = max(loop_res, float(np.max(_norm(rec[:, a] - rec[:, c]))))
     ok &= jr_min >= st.min_joint_range and loop_res <= st.max_loop_residual
+    ok &= st.max_joint_range is None or jr_max <= st.max_joint_range
     keypoints = np.concatenate(kp, axis=1)
     links_a = np.concatenate(links, axis=0)
     length = _norm(keypoints[:, links_a[:, 0]] - keypoints[:, links_a[:, 1]])
@@ -405,7 +409,8 @@ def generate(
             elif dr.attempt + 1 >= st.max_attempts:
                 raise RuntimeError(
                     f"episode {dr.task.index} ({scene_names(dr.task.arms)}) failed its checks "
-                    f"{st.max_attempts} times; loosen min_joint_range or max_ik_error"
+                    f"{st.max_attempts} times; loosen min_joint_range, max_joint_range or "
+                    f"max_ik_error"
                 )
             else:
                 dr.attempt += 1

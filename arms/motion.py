@@ -41,6 +41,7 @@ def motion(
     reach: float,
     band: tuple[float, float],
     z0: np.ndarray,
+    scale: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The end-effector path [T, 2] and the posture reference [T, nz] of one arm, in one draw.
 
@@ -48,6 +49,8 @@ def motion(
     sines, amplitude 0.6-1.4, 0.5-1.5 cycles) through a logistic squashing into the annulus
     `band` * reach (so it never leaves it), the angle is two slow sines (0.4-0.9 rad, 0.4-1.2
     cycles). Posture: z0 plus two sines per free hinge (0.45-0.75 rad each, 0.6-1.5 cycles).
+    `scale` multiplies every amplitude (the same draws): below 1 the arm moves less about its
+    start posture, its joints through smaller angles.
     """
     nz = len(z0)
     amp_lo = np.r_[0.6, 0.4, np.full(nz, 0.45)]
@@ -55,6 +58,7 @@ def motion(
     cyc_lo = np.r_[0.5, 0.4, np.full(nz, 0.6)]
     cyc_hi = np.r_[1.5, 1.2, np.full(nz, 1.5)]
     w = _waves(rng, T, (amp_lo, amp_hi), (cyc_lo, cyc_hi), n=2, count=nz + 2)
+    w = w * scale if scale != 1.0 else w
     dx, dy = float(tip0[0] - base[0]), float(tip0[1] - base[1])
     r0, th0 = math.hypot(dx, dy), math.atan2(dy, dx)
     lo, hi = band[0] * reach, band[1] * reach
@@ -75,6 +79,7 @@ def motion_3d(
     reach: float,
     band: tuple[float, float],
     z0: np.ndarray,
+    scale: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """`motion` in space: the end-effector path [T, 3] and the posture reference [T, nz].
 
@@ -82,7 +87,7 @@ def motion_3d(
     reach as in `motion`, the azimuth two slow sines (0.4-0.9 rad, 0.4-1.2 cycles), the
     elevation two slow sines (0.3-0.6 rad, 0.4-1.2 cycles) passed through a tanh into
     +-`ELEVATION_MAX` (the path stays off the vertical through the base, where a base that
-    turns about z would have to spin). Posture as in `motion`.
+    turns about z would have to spin). Posture and `scale` as in `motion`.
     """
     nz = len(z0)
     amp_lo = np.r_[0.6, 0.4, 0.3, np.full(nz, 0.45)]
@@ -90,6 +95,7 @@ def motion_3d(
     cyc_lo = np.r_[0.5, 0.4, 0.4, np.full(nz, 0.6)]
     cyc_hi = np.r_[1.5, 1.2, 1.2, np.full(nz, 1.5)]
     w = _waves(rng, T, (amp_lo, amp_hi), (cyc_lo, cyc_hi), n=2, count=nz + 3)
+    w = w * scale if scale != 1.0 else w
     rel = np.asarray(tip0, dtype=float) - np.r_[base[:2], 0.0]
     r0 = float(np.linalg.norm(rel))
     th0, el0 = math.atan2(rel[1], rel[0]), math.asin(max(-1.0, min(1.0, rel[2] / max(r0, 1e-12))))

@@ -1,5 +1,5 @@
 # The dataset generator: python -m arms dataset=<fixed|dynamic|multi_fixed|multi_dynamic|
-#   multi3_fixed|multi4_fixed|scaling> ...
+#   multi3_fixed|multi4_fixed|scaling|stiff|spatial_fixed|spatial_dynamic> ...
 # Every key below is a command-line override (e.g. episodes_per_structure=5 T=100 seed=3).
 defaults:
   - dataset: fixed
@@ -26,7 +26,13 @@ fps: 50                     # frame rate (Hz)
 link_length:                # spine link lengths (m), uniform
   min: 0.2
   max: 0.4
-min_joint_range: 0.3        # rad; every hinge moves at least this much in an episode
+# rad; every hinge moves at least this much in an episode (a dataset config may set its own)
+min_joint_range: ${oc.select:dataset.min_joint_range,0.3}
+# rad; every hinge moves at most this much (null: no limit), for bodies that barely bend
+max_joint_range: ${oc.select:dataset.max_joint_range,null}
+# factor on the amplitudes of the tip path and the posture signals (arms/motion.py): below 1
+# the joints move through smaller angles about the start posture
+motion_scale: ${oc.select:dataset.motion_scale,1.0}
 max_ik_error: 0.02          # largest tip tracking error, as a fraction of the arm's reach
 slide_amplitude: [0.13, 0.18]  # dynamic: link length change, fraction of the longest link
 permute: true               # shuffle the keypoint order of each episode
