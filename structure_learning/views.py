@@ -37,7 +37,7 @@ CONICS = 8  # starts from the pairs whose vectors fit one ellipse best
 REFINED = 2  # starts refined side by side
 NEWTON = 10  # Gauss-Newton steps
 STEP = 1e-6  # finite-difference step in theta (float64)
-RIGID = 2.0  # a scene whose rigid quarter has var(log d) below RIGID * EPS_VAR is left as it is
+RIGID = 1.001  # a scene whose rigid quarter has var(log d) below (RIGID - 1) * EPS_VAR stays
 
 
 def rectify_plane(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -102,18 +102,31 @@ def near_pairs(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor, m: int =
 
 
 def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs):
-    """(xi, xj [B, P, T, 2], w [B, P, T]: both ends seen) of the pairs of `near_pairs`."""
+    """The search's view of a batch: (i, j [B, P] the pairs of `near_pairs`, w [B, P, T] both
+    ends seen, x [B, K, T, 2], seen [B, K, T])."""
     i, j, ok = pairs
     rows = torch.arange(x.shape[0], device=x.device)[:, None]
     w = seen[rows, i] & seen[rows, j] & ok[..., None]
-    return x[rows, i], x[rows, j], w
+    return i, j, w, x, seen
 
 
-def pair_scores(theta: torch.Tensor, xi, xj, w) -> torch.Tensor:
+def pair_vectors(theta: torch.Tensor, ends) -> torch.Tensor:
+    """R(x_i) - R(x_j) of every pair under each candidate theta [B, C, 4]: [B, C, P, T, 2]
+    (the map applied to the K keypoints once, then the pairs gathered)."""
+    i, j, _, x, _ = ends
+    y = apply(theta, x[:, None])  # [B, C, K, T, 2]
+    shape = (-1, y.shape[1], -1, y.shape[3], y.shape[4])
+    yi = torch.gather(y, 2, i[:, None, :, None, None].expand(shape))
+    yj = torch.gather(y, 2, j[:, None, :, None, None].expand(shape))
+    return yi - yj
+
+
+def pair_scores(theta: torch.Tensor, ends) -> torch.Tensor:
     """log(var_t log d + eps) of every pair under each candidate: theta [B, C, 4] -> [B, C, P]
     (inf where a pair has fewer than 3 frames seen)."""
-    v = apply(theta, xi[:, None]) - apply(theta, xj[:, None])  # [B, C, P, T, 2]
-    wd = w.to(xi.dtype)[:, None]
+    w = ends[2]
+    v = pair_vectors(theta, ends)  # [B, C, P, T, 2]
+    wd = w.to(v.dtype)[:, None]
     logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
     n = wd.sum(-1)
     mean = (logd * wd).sum(-1) / n.clamp(min=1.0)
@@ -132,9 +145,9 @@ def _horizon_ok(theta: torch.Tensor, x: torch.Tensor, seen: torch.Tensor) -> tor
 def objective(theta: torch.Tensor, ends, chosen: torch.Tensor | None = None) -> torch.Tensor:
     """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs (or of
     the pairs `chosen` [B, P], which keeps the objective smooth), plus the pull; inf where the
-    horizon crosses the scene. ends = (xi, xj, w, x, seen)."""
-    xi, xj, w, x, seen = ends
-    score = pair_scores(theta, xi, xj, w)
+    horizon crosses the scene. ends: `pair_ends`."""
+    x, seen = ends[3], ends[4]
+    score = pair_scores(theta, ends)
     if chosen is None:
         count = torch.isfinite(score).sum(-1)  # [B, C]
         q = (count.to(x.dtype) * TRIM).ceil().clamp(min=1)
@@ -181,8 +194,9 @@ def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
     Through an affine view a rigid link's vector v(t) stays on v^T M v = L^2, M = S^T S for the
     rectifying S, so S = M^(1/2) / det(M)^(1/4) of the least-squares conic through v(t). Pairs
     that barely turn fit any ellipse and are left out."""
-    xi, xj, w, _, _ = ends
-    v = xi - xj  # [B, P, T, 2]
+    i, j, w, x, _ = ends
+    rows = torch.arange(x.shape[0], device=x.device)[:, None]
+    v = x[rows, i] - x[rows, j]  # [B, P, T, 2]
     wd = w.to(v.dtype)
     frames = wd.sum(-1)
     scale = ((v.pow(2).sum(-1) * wd).sum(-1) / frames.clamp(min=1.0)).clamp(min=1e-12)
@@ -211,11 +225,11 @@ def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
     return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
 
 
-def centred_logs(theta: torch.Tensor, xi, xj, w):
+def centred_logs(theta: torch.Tensor, ends):
     """log d_ij(t) minus its mean over the frames seen, 0 where unseen: theta [B, C, 4] ->
     ([B, C, P, T], var [B, C, P])."""
-    v = apply(theta, xi[:, None]) - apply(theta, xj[:, None])
-    wd = w.to(xi.dtype)[:, None]
+    v = pair_vectors(theta, ends)
+    wd = ends[2].to(v.dtype)[:, None]
     logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
     n = wd.sum(-1).clamp(min=1.0)
     centred = (logd - ((logd * wd).sum(-1) / n)[..., None]) * wd
@@ -228,8 +242,8 @@ def refine(theta: torch.Tensor, ends) -> tuple[torch.Tensor, torch.Tensor]:
     residuals, weighted by 1 / (var + eps), so a step has the gradient of the objective and
     converges fast where the links are exactly rigid; a step is taken where it lowers the full
     objective. -> (theta [N, 4], objective [N])."""
-    xi, xj, w = ends[:3]
-    score = pair_scores(theta[:, None], xi, xj, w)[:, 0]
+    w = ends[2]
+    score = pair_scores(theta[:, None], ends)[:, 0]
     count = torch.isfinite(score).sum(-1)
     q = (count.to(theta.dtype) * TRIM).ceil().clamp(min=1).long()
     kth = torch.sort(score, -1).values.gather(1, (q - 1)[:, None])
@@ -241,7 +255,7 @@ def refine(theta: torch.Tensor, ends) -> tuple[torch.Tensor, torch.Tensor]:
     damping = torch.full_like(best, 1e-3)
     done = ~torch.isfinite(best)
     for _ in range(NEWTON):
-        res, var = centred_logs(theta[:, None] + probe[None], xi, xj, w)  # [N, 5, P, T]
+        res, var = centred_logs(theta[:, None] + probe[None], ends)  # [N, 5, P, T]
         jac = (res[:, 1:] - res[:, :1]) / STEP  # [N, 4, P, T]
         weight = chosen / (var[:, 0] + EPS_VAR) / frames / chosen.sum(-1, keepdim=True)
         jw = jac * weight[:, None, :, None]
@@ -272,7 +286,7 @@ def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Ten
         return x.new_zeros(b, 4)
     frames = torch.linspace(0, t - 1, min(t, FRAMES), device=x.device).round().long()
     xs, ss = x[:, :, frames], seen[:, :, frames]
-    ends = (*pair_ends(xs, ss, near_pairs(x, seen, mask)), xs, ss)
+    ends = pair_ends(xs, ss, near_pairs(x, seen, mask))
     # scenes whose near pairs are already as rigid as the floor allows stay as they are
     plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0] <= math.log(RIGID * EPS_VAR)
     theta = x.new_zeros(b, 4)

@@ -111,7 +111,8 @@ def _write(fmt: str, x: np.ndarray, path):
         lines = ["frame,keypoint,x,y,z"]
         for t in range(x.shape[0]):
             for k in range(x.shape[1]):
-                lines.append(f"{t},{k},{x[t, k, 0]!r},{x[t, k, 1]!r},{x[t, k, 2]!r}")
+                v = ["" if np.isnan(c) else repr(float(c)) for c in x[t, k]]
+                lines.append(f"{t},{k}," + ",".join(v))
         path.write_text("\n".join(lines) + "\n")
     return path
 

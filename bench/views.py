@@ -1,0 +1,133 @@
+"""The default model on camera views of planar scenes: with and without its view rectification.
+
+    python bench/views.py [--data data/fixed.h5] [--split unseen] [--episodes 200]
+                          [--tilts 0 15 30 45 60] [--perspective 0 0.3] [--noise 0 0.01]
+                          [--checkpoint FILE.pt] [--threads 1]
+
+The test part of a dataset file (planar scenes in plane coordinates), each episode seen through
+an orthographic or perspective camera (arms.camera: tilt between the image plane and the plane
+of motion as given, azimuth and in-image roll uniform per episode, seeded), with Gaussian noise
+on the image positions (sigma a fraction of the episode's mean link length). The same weights
+run twice side by side, the packaged model as it is with `view=rectify` (each scene mapped back
+onto its plane first, structure_learning/views.py) and with `view=plane` (the positions taken as
+the plane of motion, the model before the rectification existed). Prints pooled F1 per (noise,
+perspective, tilt) for both, and the CPU time per scene (one torch thread, batches of the
+predictor). Last lines: `f1_rectify_min=` (the lowest F1 of the rectified model over the
+settings), `f1_plane_min=`, `time_ratio=` (rectify / plane, CPU time over all settings).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from arms import camera  # noqa: E402
+from arms.schema import read_episodes  # noqa: E402
+from structure_learning import transforms  # noqa: E402
+from structure_learning.predict import load_predictor  # noqa: E402
+
+
+def scenes(path: Path, split: str, n: int):
+    ep = read_episodes(path)
+    idx = ep.split(split, "test")[:n]
+    out = []
+    for e in idx:
+        k = int(ep["n_keypoints"][e])
+        links = ep["links"][e]
+        out.append(
+            (
+                np.asarray(ep["keypoints"][e][:, :k], dtype=np.float64),
+                np.asarray(ep["adjacency"][e][:k, :k]),
+                links[(links >= 0).all(1)],
+            )
+        )
+    return out
+
+
+def viewed(x: np.ndarray, links: np.ndarray, tilt: float, perspective: float, noise: float, rng):
+    """x [T, K, 2] in plane coordinates -> the camera's image [T, K, 2], with noise."""
+    view = camera.sample_view(
+        rng, (tilt, tilt), (0.0, 360.0), (perspective, perspective), (0.0, 360.0)
+    )
+    centre, extent = camera.scene_frame(x)
+    image = camera.project(x, view, centre, extent)
+    if noise:
+        image = transforms.add_noise(image, noise, transforms.mean_link_length(x, links), rng)
+    return image
+
+
+def pooled_f1(probs, truths) -> float:
+    tp = fp = fn = 0
+    for p, a in zip(probs, truths):
+        iu = np.triu_indices(len(a), 1)
+        y, yh = a[iu] > 0, p[iu] >= 0.5
+        tp += int((y & yh).sum())
+        fp += int((~y & yh).sum())
+        fn += int((y & ~yh).sum())
+    return 2 * tp / max(2 * tp + fp + fn, 1)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", default=str(ROOT / "data" / "fixed.h5"))
+    ap.add_argument("--split", default="unseen")
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--tilts", type=float, nargs="+", default=[0, 15, 30, 45, 60])
+    ap.add_argument("--perspective", type=float, nargs="+", default=[0.0, 0.3])
+    ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.01])
+    ap.add_argument("--checkpoint", default=None, help="a packaged relational model (default: shipped)")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    if not Path(args.data).is_file():
+        print(f"bench/views.py: {args.data} does not exist (make dataset); skipped")
+        return 0
+    torch.set_num_threads(args.threads)
+    rectify = load_predictor(checkpoint=args.checkpoint)
+    if getattr(rectify.network, "config", None) is None or not hasattr(rectify.network.config, "view"):
+        print("bench/views.py: the model has no view option (not relational); skipped")
+        return 0
+    rectify.network.config.view = "rectify"
+    plane = copy.copy(rectify)
+    plane.network = copy.deepcopy(rectify.network)
+    plane.network.config.view = "plane"
+    data = scenes(Path(args.data), args.split, args.episodes)
+    truths = [a for _, a, _ in data]
+    print(f"{args.data} split {args.split}: {len(data)} test episodes; F1 (rectify / plane)")
+    print(f"{'noise':>6} {'persp':>6} {'tilt':>5} {'rectify':>8} {'plane':>8}")
+    lows = {"rectify": 1.0, "plane": 1.0}
+    cpu = {"rectify": 0.0, "plane": 0.0}
+    for noise in args.noise:
+        for pers in args.perspective:
+            for tilt in args.tilts:
+                rng = np.random.default_rng([int(tilt * 10), int(pers * 100), int(noise * 1e4)])
+                images = [viewed(x, links, tilt, pers, noise, rng) for x, _, links in data]
+                row = {}
+                for name, pred in (("rectify", rectify), ("plane", plane)):
+                    t0 = time.process_time()
+                    probs = pred.probabilities(images)
+                    cpu[name] += time.process_time() - t0
+                    row[name] = pooled_f1(probs, truths)
+                    lows[name] = min(lows[name], row[name])
+                print(f"{noise:6.3f} {pers:6.2f} {tilt:5.0f} {row['rectify']:8.4f} {row['plane']:8.4f}")
+    n = len(data) * len(args.noise) * len(args.perspective) * len(args.tilts)
+    print(
+        f"CPU ms per scene: rectify {1000 * cpu['rectify'] / n:.1f}, "
+        f"plane {1000 * cpu['plane'] / n:.1f}"
+    )
+    print(f"f1_rectify_min={lows['rectify']:.4f}")
+    print(f"f1_plane_min={lows['plane']:.4f}")
+    print(f"time_ratio={cpu['rectify'] / max(cpu['plane'], 1e-9):.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
