@@ -62,7 +62,9 @@ def _combine(args: list[str]) -> None:
     if unknown or len(files) < 2 or "out" not in opts:
         _fail("usage: python -m arms combine FILE.h5 FILE.h5 [...] out=PATH.h5 [overwrite=true]")
     try:
-        path = combine(files, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true")
+        path = combine(
+            files, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true"
+        )
     except UserError as err:
         _fail(str(err))
     print(f"wrote {path}")

@@ -656,7 +656,10 @@ def combine(files: list[str], out: str, overwrite: bool = False) -> Path:
     splits = {
         name: {
             part: np.concatenate(
-                [np.asarray(p.splits[name][part], dtype=np.int64) + o for p, o in zip(parts, offsets)]
+                [
+                    np.asarray(p.splits[name][part], dtype=np.int64) + o
+                    for p, o in zip(parts, offsets)
+                ]
             )
             for part in SPLIT_PARTS
         }
@@ -664,8 +667,10 @@ def combine(files: list[str], out: str, overwrite: bool = False) -> Path:
     }
     attrs = {k: v for k, v in parts[0].attrs.items() if k not in ("schema_version", "config")}
     attrs["config"] = yaml.safe_dump(
-        {"combined_from": [str(Path(f).name) for f in files],
-         "configs": [yaml.safe_load(str(p.attrs["config"])) for p in parts]},
+        {
+            "combined_from": [str(Path(f).name) for f in files],
+            "configs": [yaml.safe_load(str(p.attrs["config"])) for p in parts],
+        },
         sort_keys=True,
     )
     return write_episodes(outp, Episodes(arrays=arrays, splits=splits, attrs=attrs), overwrite=True)

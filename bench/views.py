@@ -84,7 +84,9 @@ def main(argv=None) -> int:
     ap.add_argument("--tilts", type=float, nargs="+", default=[0, 15, 30, 45, 60])
     ap.add_argument("--perspective", type=float, nargs="+", default=[0.0, 0.3])
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.01])
-    ap.add_argument("--checkpoint", default=None, help="a packaged relational model (default: shipped)")
+    ap.add_argument(
+        "--checkpoint", default=None, help="a packaged relational model (default: shipped)"
+    )
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
     if not Path(args.data).is_file():
@@ -92,7 +94,9 @@ def main(argv=None) -> int:
         return 0
     torch.set_num_threads(args.threads)
     rectify = load_predictor(checkpoint=args.checkpoint)
-    if getattr(rectify.network, "config", None) is None or not hasattr(rectify.network.config, "view"):
+    if getattr(rectify.network, "config", None) is None or not hasattr(
+        rectify.network.config, "view"
+    ):
         print("bench/views.py: the model has no view option (not relational); skipped")
         return 0
     rectify.network.config.view = "rectify"
@@ -117,7 +121,9 @@ def main(argv=None) -> int:
                     cpu[name] += time.process_time() - t0
                     row[name] = pooled_f1(probs, truths)
                     lows[name] = min(lows[name], row[name])
-                print(f"{noise:6.3f} {pers:6.2f} {tilt:5.0f} {row['rectify']:8.4f} {row['plane']:8.4f}")
+                print(
+                    f"{noise:6.3f} {pers:6.2f} {tilt:5.0f} {row['rectify']:8.4f} {row['plane']:8.4f}"
+                )
     n = len(data) * len(args.noise) * len(args.perspective) * len(args.tilts)
     print(
         f"CPU ms per scene: rectify {1000 * cpu['rectify'] / n:.1f}, "

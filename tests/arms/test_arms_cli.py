@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -144,3 +145,33 @@ def test_help_lists_the_generator_groups_only():
         for g in ("dataset", "camera")
     ]
     assert r.stdout.startswith("python -m arms is powered by Hydra.")
+
+
+def test_combine_joins_files_and_their_splits(datasets, tmp_path, monkeypatch, capsys):
+    from arms.schema import read_episodes
+
+    out = tmp_path / "both.h5"
+    rc, stdout, _ = run_main(
+        monkeypatch, capsys, "combine", str(datasets["fixed"]), str(datasets["spatial_fixed"]),
+        f"out={out}",
+    )  # fmt: skip
+    assert rc == 2  # planar and 3-D keypoints do not combine
+    rc, stdout, err = run_main(
+        monkeypatch, capsys, "combine", str(datasets["fixed"]), str(datasets["multi_dynamic"]),
+        f"out={out}",
+    )  # fmt: skip
+    assert rc == 0, err
+    a, b, both = (read_episodes(p) for p in (datasets["fixed"], datasets["multi_dynamic"], out))
+    assert len(both) == len(a) + len(b)
+    k = both["keypoints"].shape[2]
+    assert k == max(a["keypoints"].shape[2], b["keypoints"].shape[2])
+    n = len(a)
+    np.testing.assert_array_equal(both["adjacency"][n:], b["adjacency"])
+    np.testing.assert_array_equal(
+        both["keypoints"][:n, :, : a["keypoints"].shape[2]], a["keypoints"]
+    )
+    assert np.isnan(both["keypoints"][:n, :, a["keypoints"].shape[2] :]).all()
+    for split in set(a.splits) & set(b.splits):
+        for part in ("train", "val", "test"):
+            expected = np.concatenate([a.split(split, part), b.split(split, part) + n])
+            np.testing.assert_array_equal(both.split(split, part), expected)
