@@ -273,7 +273,7 @@ def refine(theta: torch.Tensor, ends) -> tuple[torch.Tensor, torch.Tensor]:
         best = torch.where(better, value, best)
         damping = torch.where(better, damping / 10, damping * 10).clamp(1e-9, 1e9)
         # done where a step gains (almost) nothing, or where none has been found for a while
-        done = done | (better & (gain < 1e-4)) | (damping > 1e3)
+        done = done | (better & (gain < 1e-3)) | (damping > 1.0)
         if bool(done.all()):
             break
     return theta, best
