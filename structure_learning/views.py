@@ -15,10 +15,13 @@ minimises the mean of log(var_t log d_ij(t) + eps) over the most rigid quarter o
 each keypoint with its nearest partners, plus a small pull towards the identity. It starts from
 the identity, a grid of tilted views and the ellipses that single pairs' image vectors trace
 (through an affine view a rigid link's vector stays on one centred ellipse, whose shape is the
-view's), adds tilts of the horizon to the best of these, and refines the best few by damped
-Newton steps (finite differences, every scene of a batch at once, no autograd). A frontal view
+view's), adds tilts of the horizon to the best of these, and refines the best two by
+Gauss-Newton steps on the rigid pairs' log lengths (finite differences, every scene of a batch
+at once, no autograd). A frontal view
 stays as it is, since the identity already makes the links rigid; a scene whose links barely
-turn gives the search no preference, and the pull keeps it at the identity.
+turn gives the search no preference, and the pull keeps it at the identity. Under noise the
+best map of a frontal scene fits some of the noise, so a map is used only where it gains MARGIN
+nats of the objective over the identity, or makes the rigid pairs rigid to the floor.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ CONICS = 8  # starts from the pairs whose vectors fit one ellipse best
 REFINED = 2  # starts refined side by side
 NEWTON = 10  # Gauss-Newton steps
 STEP = 1e-6  # finite-difference step in theta (float64)
+MARGIN = 0.25  # nats of the objective a map must gain over the identity to be used
 RIGID = 1.001  # a scene whose rigid quarter has var(log d) below (RIGID - 1) * EPS_VAR stays
 
 
@@ -293,7 +297,15 @@ def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Ten
     if bool(plain.all()):
         return theta
     rest = (~plain).nonzero().squeeze(1)
-    theta[rest] = _search(tuple(z[rest] for z in ends))
+    sub = tuple(z[rest] for z in ends)
+    found = _search(sub)
+    # a view is undone only where it makes the links clearly more rigid: under noise a frontal
+    # scene's best map fits the noise by a fraction of a nat, a real tilt gains several; a map
+    # that makes the rigid pairs rigid to the floor is used whatever it gains (a small tilt)
+    value = objective(found[:, None], sub)[:, 0]
+    gain = objective(found.new_zeros(len(rest), 1, 4), sub)[:, 0] - value
+    use = (gain >= MARGIN) | (value <= math.log(2.0 * EPS_VAR))
+    theta[rest] = torch.where(use[:, None], found, torch.zeros_like(found))
     return theta
 
 
