@@ -34,40 +34,41 @@ def list_families() -> list[str]:
     ]
 
 
-def _merge(args: list[str]) -> None:
-    from arms.dataset import UserError, merge
-
-    shards = [a for a in args if "=" not in a]
+def _files_out(args: list[str]) -> tuple[list[str], dict[str, str], set[str]]:
+    """`FILE... out=PATH [overwrite=true]` -> (files, options, unknown option names)."""
+    files = [a for a in args if "=" not in a]
     opts = dict(a.split("=", 1) for a in args if "=" in a)
-    unknown = set(opts) - {"out", "overwrite"}
+    return files, opts, set(opts) - {"out", "overwrite"}
+
+
+def _write_files(fn, files: list[str], opts: dict[str, str]):
+    """fn(files, out, overwrite=...) with a UserError as one line and exit code 2."""
+    from arms.dataset import UserError
+
+    try:
+        return fn(files, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true")
+    except UserError as err:
+        _fail(str(err))
+
+
+def _merge(args: list[str]) -> None:
+    from arms.dataset import merge
+
+    shards, opts, unknown = _files_out(args)
     if unknown:
         _fail(f"merge takes SHARDS... out=PATH.h5 [overwrite=true]; unknown: {', '.join(unknown)}")
     if not shards or "out" not in opts:
         _fail("usage: python -m arms merge SHARD.h5 [SHARD.h5 ...] out=PATH.h5")
-    try:
-        path = merge(
-            shards, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true"
-        )
-    except UserError as err:
-        _fail(str(err))
-    print(path)
+    print(_write_files(merge, shards, opts))
 
 
 def _combine(args: list[str]) -> None:
-    from arms.dataset import UserError, combine
+    from arms.dataset import combine
 
-    files = [a for a in args if "=" not in a]
-    opts = dict(a.split("=", 1) for a in args if "=" in a)
-    unknown = set(opts) - {"out", "overwrite"}
+    files, opts, unknown = _files_out(args)
     if unknown or len(files) < 2 or "out" not in opts:
         _fail("usage: python -m arms combine FILE.h5 FILE.h5 [...] out=PATH.h5 [overwrite=true]")
-    try:
-        path = combine(
-            files, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true"
-        )
-    except UserError as err:
-        _fail(str(err))
-    print(f"wrote {path}")
+    print(f"wrote {_write_files(combine, files, opts)}")
 
 
 def _render(args: list[str]) -> None:

@@ -25,6 +25,7 @@ sys.path.insert(0, str(ROOT))
 
 from arms.schema import read_episodes  # noqa: E402
 from structure_learning import transforms  # noqa: E402
+from structure_learning.metrics import precision_recall_f1  # noqa: E402
 from structure_learning.predict import load_predictor  # noqa: E402
 
 
@@ -41,6 +42,16 @@ def test_scenes(path: Path, split: str, n: int, noise: float, seed: int):
             x = transforms.add_noise(x, noise, scale, np.random.default_rng([seed, int(e)]))
         out.append((x, np.asarray(ep["adjacency"][e][:k, :k])))
     return out
+
+
+def pooled(probs, truths, threshold: float = 0.5) -> dict[str, float]:
+    """precision_recall_f1 over the pairs i < j of every scene together."""
+    pred, labels = [], []
+    for p, a in zip(probs, truths):
+        iu = np.triu_indices(len(a), 1)
+        pred.append(p[iu] >= threshold)
+        labels.append(a[iu] > 0)
+    return precision_recall_f1(np.concatenate(pred), np.concatenate(labels))
 
 
 def main(argv=None) -> int:
@@ -70,14 +81,8 @@ def main(argv=None) -> int:
             t0 = time.process_time()
             probs = predictor.probabilities([x for x, _ in scenes])
             cpu = time.process_time() - t0
-            tp = fp = fn = 0
-            for p, (_, a) in zip(probs, scenes):
-                iu = np.triu_indices(len(a), 1)
-                y, yh = a[iu] > 0, p[iu] >= 0.5
-                tp += int((y & yh).sum())
-                fp += int((~y & yh).sum())
-                fn += int((y & ~yh).sum())
-            f1 = 2 * tp / max(2 * tp + fp + fn, 1)
+            scores = pooled(probs, [a for _, a in scenes])
+            f1, fp, fn = scores["f1"], scores["fp"], scores["fn"]
             low = min(low, f1)
             print(
                 f"{Path(path).name:<28} {split or 'unseen':<7} {noise:6.3f} {len(scenes):5d} "

@@ -35,6 +35,9 @@ from arms.schema import read_episodes  # noqa: E402
 from structure_learning import transforms  # noqa: E402
 from structure_learning.predict import load_predictor  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "bench"))
+from files import pooled  # noqa: E402
+
 
 def scenes(path: Path, split: str, n: int):
     ep = read_episodes(path)
@@ -63,17 +66,6 @@ def viewed(x: np.ndarray, links: np.ndarray, tilt: float, perspective: float, no
     if noise:
         image = transforms.add_noise(image, noise, transforms.mean_link_length(x, links), rng)
     return image
-
-
-def pooled_f1(probs, truths) -> float:
-    tp = fp = fn = 0
-    for p, a in zip(probs, truths):
-        iu = np.triu_indices(len(a), 1)
-        y, yh = a[iu] > 0, p[iu] >= 0.5
-        tp += int((y & yh).sum())
-        fp += int((~y & yh).sum())
-        fn += int((y & ~yh).sum())
-    return 2 * tp / max(2 * tp + fp + fn, 1)
 
 
 def main(argv=None) -> int:
@@ -119,7 +111,7 @@ def main(argv=None) -> int:
                     t0 = time.process_time()
                     probs = pred.probabilities(images)
                     cpu[name] += time.process_time() - t0
-                    row[name] = pooled_f1(probs, truths)
+                    row[name] = pooled(probs, truths)["f1"]
                     lows[name] = min(lows[name], row[name])
                 print(
                     f"{noise:6.3f} {pers:6.2f} {tilt:5.0f} {row['rectify']:8.4f} {row['plane']:8.4f}"

@@ -146,24 +146,17 @@ def _horizon_ok(theta: torch.Tensor, x: torch.Tensor, seen: torch.Tensor) -> tor
     return 1.0 + low >= MIN_DENOM
 
 
-def objective(theta: torch.Tensor, ends, chosen: torch.Tensor | None = None) -> torch.Tensor:
-    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs (or of
-    the pairs `chosen` [B, P], which keeps the objective smooth), plus the pull; inf where the
-    horizon crosses the scene. ends: `pair_ends`."""
+def objective(theta: torch.Tensor, ends) -> torch.Tensor:
+    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs, plus
+    the pull; inf where the horizon crosses the scene. ends: `pair_ends`."""
     x, seen = ends[3], ends[4]
     score = pair_scores(theta, ends)
-    if chosen is None:
-        count = torch.isfinite(score).sum(-1)  # [B, C]
-        q = (count.to(x.dtype) * TRIM).ceil().clamp(min=1)
-        top = torch.sort(score, -1).values  # ascending, inf last
-        rank = torch.arange(top.shape[-1], device=x.device)
-        j = torch.where(rank < q[..., None], top, torch.zeros_like(top)).sum(-1) / q
-        ok = count > 0
-    else:
-        weight = chosen[:, None].to(x.dtype)
-        j = (torch.where(weight > 0, score, torch.zeros_like(score)) * weight).sum(-1)
-        j = j / weight.sum(-1).clamp(min=1.0)
-        ok = torch.ones_like(j, dtype=torch.bool)
+    count = torch.isfinite(score).sum(-1)  # [B, C]
+    q = (count.to(x.dtype) * TRIM).ceil().clamp(min=1)
+    top = torch.sort(score, -1).values  # ascending, inf last
+    rank = torch.arange(top.shape[-1], device=x.device)
+    j = torch.where(rank < q[..., None], top, torch.zeros_like(top)).sum(-1) / q
+    ok = count > 0
     j = j + PULL * theta.pow(2).sum(-1)
     return torch.where(ok & _horizon_ok(theta, x, seen) & torch.isfinite(j), j, math.inf)
 
