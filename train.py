@@ -1,7 +1,7 @@
 """Train and test one model: `python train.py model=transformer data=unseen` (Hydra).
 
 Sweeps: `python train.py -m model=lstm_baseline,transformer data=seen,unseen seed='range(2)'`.
-The work is `structure_learning.training.train(cfg)`; this file only adds the command line.
+The work is `structure_learning.training.run.train(cfg)`; this file only adds the command line.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from omegaconf import DictConfig
 
 from arms.schema import SchemaError
 from structure_learning.data import DataError
-from structure_learning.training import train
+from structure_learning.training.run import train
 
 __all__ = ["main", "train"]
 

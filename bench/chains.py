@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT / "tests" / "predict"))  # the test suite's own chai
 from conftest import chain, chain_adjacency  # noqa: E402
 
 from structure_learning import infer_structure  # noqa: E402
-from structure_learning.checkpoints import pretrained_files  # noqa: E402
+from structure_learning.inference.packaged import pretrained_files  # noqa: E402
 
 
 def wrong_pairs(file: str) -> tuple[list[tuple[int, int, int]], int]:

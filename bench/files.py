@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from arms.schema import read_episodes  # noqa: E402
-from structure_learning import transforms  # noqa: E402
+from structure_learning.data import transforms  # noqa: E402
+from structure_learning.inference.predictor import load_predictor  # noqa: E402
 from structure_learning.metrics import precision_recall_f1  # noqa: E402
-from structure_learning.predict import load_predictor  # noqa: E402
 
 
 def test_scenes(path: Path, split: str, n: int, noise: float, seed: int):

@@ -24,9 +24,9 @@ import time
 import numpy as np
 import torch
 
-from structure_learning.checkpoints import PackagedModel
+from structure_learning.inference.packaged import PackagedModel
+from structure_learning.inference.predictor import predictor_from_packaged
 from structure_learning.models import build_model
-from structure_learning.predict import predictor_from_packaged
 
 MODELS = ("transformer", "lstm_freq_jerk", "lstm_context")
 

@@ -88,7 +88,7 @@ def one(method: str, k: int, args, out: Path) -> dict:
         import torch
 
         from structure_learning import infer_structure
-        from structure_learning.predict import load_predictor
+        from structure_learning.inference.predictor import load_predictor
 
         torch.set_num_threads(args.threads)
         predictor = load_predictor("relational").to(args.device)
@@ -110,7 +110,7 @@ def crossover(threads: int, ks=(11, 16, 22, 32, 44, 64), frames: int = 200) -> s
     """Network time, dense against the edge list, at small K (one scene each, fastest of 3)."""
     import torch
 
-    from structure_learning.predict import load_predictor
+    from structure_learning.inference.predictor import load_predictor
 
     torch.set_num_threads(threads)
     net = load_predictor("relational").network

@@ -20,7 +20,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from structure_learning.predict import load_predictor
+from structure_learning.inference.predictor import load_predictor
 
 DATA = [
     "fixed",

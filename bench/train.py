@@ -26,10 +26,10 @@ import lightning as L
 import torch
 import torch.nn.functional as F
 
-from structure_learning.data import ObjectDataModule, PairDataModule
 from structure_learning.models import MODEL_LEVEL
-from structure_learning.module import StructureModule, upper_valid_mask
-from structure_learning.training import _quiet_lightning
+from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
+from structure_learning.training.lightning_module import StructureModule, upper_valid_mask
+from structure_learning.training.run import _quiet_lightning
 
 MODELS = ("lstm_freq_jerk", "transformer")
 BATCH = {"lstm_freq_jerk": 256, "transformer": 16}
@@ -116,7 +116,7 @@ def main() -> None:
     # as conf/train.yaml
     features = {"nperseg": 58, "stride": 8, "scaling": "dataset", "range": [-1.0, 1.0]}
     if not path.is_file():
-        from structure_learning.synthetic import write_synthetic_datasets
+        from structure_learning.data.synthetic import write_synthetic_datasets
 
         tmp = Path(tempfile.mkdtemp(prefix="bench_train_"))
         path = write_synthetic_datasets(tmp, n_per_family=40, t=200)["fixed"]

@@ -32,8 +32,8 @@ sys.path.insert(0, str(ROOT))
 
 from arms import camera  # noqa: E402
 from arms.schema import read_episodes  # noqa: E402
-from structure_learning import transforms  # noqa: E402
-from structure_learning.predict import load_predictor  # noqa: E402
+from structure_learning.data import transforms  # noqa: E402
+from structure_learning.inference.predictor import load_predictor  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "bench"))
 from files import pooled  # noqa: E402

@@ -13,7 +13,7 @@ __all__ = ["__version__", "infer_structure"]
 def __getattr__(name: str):
     # the API pulls in numpy, scipy and (for trained models) torch: only when first used
     if name == "infer_structure":
-        from structure_learning.api import infer_structure
+        from structure_learning.inference.api import infer_structure
 
         return infer_structure
     raise AttributeError(f"module 'structure_learning' has no attribute '{name}'")

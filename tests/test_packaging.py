@@ -118,5 +118,5 @@ def test_predict_runs_from_the_installed_wheel(installed):
     t = np.linspace(0, 1, 120)[:, None]
     x = np.stack([np.cos(3 * t + np.arange(4)), np.sin(2 * t + np.arange(4))], -1)
     np.save(installed["work"] / "k.npy", x)
-    r = _run(installed, "-m", "structure_learning.cli", "predict", "k.npy")
+    r = _run(installed, "-m", "structure_learning.inference.cli", "predict", "k.npy")
     assert r.returncode == 0 and "relational" in r.stdout, r.stderr

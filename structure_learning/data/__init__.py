@@ -1,12 +1,8 @@
-"""Datasets and DataModules: dataset files -> features -> pair-level or object-level batches."""
+"""Dataset files -> features -> pair-level or object-level batches, and the data options
+(`corruption`, numpy, once per file; `augment`, torch, per training batch). No Lightning here:
+the DataModules are `structure_learning.training.datamodules`."""
 
-from structure_learning.data.datamodules import (
-    EpisodeDataModule,
-    ObjectBatches,
-    ObjectDataModule,
-    PairBatches,
-    PairDataModule,
-)
+from structure_learning.data.batches import ObjectBatches, PairBatches
 from structure_learning.data.episodes import (
     DataError,
     EpisodeTensors,
@@ -19,13 +15,10 @@ from structure_learning.data.sampling import EpochBatchSampler
 
 __all__ = [
     "DataError",
-    "EpisodeDataModule",
     "EpisodeTensors",
     "EpochBatchSampler",
     "ObjectBatches",
-    "ObjectDataModule",
     "PairBatches",
-    "PairDataModule",
     "episode_tensors",
     "load_episodes",
     "pair_triples",

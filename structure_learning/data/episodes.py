@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from arms.schema import SPLIT_PARTS, Episodes, SchemaError, read_episodes
-from structure_learning.corruption import fill_missing
+from structure_learning.data.corruption import fill_missing
 from structure_learning.features import cached_episode_features, feature_config, fit_ranges
 
 #: the command that makes each dataset file, for the missing-file message

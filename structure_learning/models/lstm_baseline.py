@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from structure_learning.models.encoders import LSTMEncoder, mlp, pair_channels
+from structure_learning.models.blocks import LSTMEncoder, mlp, pair_channels
 
 
 @dataclass

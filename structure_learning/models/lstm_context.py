@@ -18,7 +18,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from structure_learning.models.encoders import LSTMEncoder, mlp
+from structure_learning.models.blocks import LSTMEncoder, mlp
 from structure_learning.models.lstm_freq_jerk import PairBranches
 
 

@@ -10,20 +10,19 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from arms.schema import read_episodes
-from structure_learning.corruption import (
-    Augment,
+from structure_learning.data import DataError
+from structure_learning.data.augment import Augment, augment_batch, merge_scenes
+from structure_learning.data.corruption import (
     Corruption,
-    augment_batch,
     corrupt_episodes,
     corrupt_keypoints,
     corruption,
     episode_link_scale,
     fill_missing,
-    merge_scenes,
 )
-from structure_learning.data import DataError, ObjectDataModule, PairDataModule
-from structure_learning.synthetic import synthetic_episodes, write_synthetic_datasets
-from structure_learning.training import train
+from structure_learning.data.synthetic import synthetic_episodes, write_synthetic_datasets
+from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
+from structure_learning.training.run import train
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 

@@ -7,9 +7,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from arms.schema import read_episodes
-from structure_learning.evaluate import main
-from structure_learning.synthetic import write_synthetic_datasets
-from structure_learning.training import train
+from structure_learning.data.synthetic import write_synthetic_datasets
+from structure_learning.reporting.robustness import main
+from structure_learning.training.run import train
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
@@ -116,7 +116,7 @@ def test_missing_and_frames_corrupt_the_test_part_as_asked(runs, tmp_path):
     assert short["corrupt"] == "n_frames 30 on test"
     assert short["test"]["n_pairs"] == clean["test"]["n_pairs"]
     # a model of positions only is scored on clips shorter than the features' Welch segment
-    from structure_learning.evaluate import EvaluateError, _setting_cfg, _source
+    from structure_learning.reporting.robustness import EvaluateError, _setting_cfg, _source
 
     metrics, cfg = _source(out["relational"])
     cfg.features.nperseg = 58
@@ -145,7 +145,7 @@ def test_bad_input_is_one_line_and_exit_2(runs, tmp_path, capsys):
 
 
 def test_report_leaves_evaluations_out_of_the_tables(runs, tmp_path):
-    from structure_learning.report import build_report
+    from structure_learning.reporting.report import build_report
 
     root, data, out = runs
     main(["noise", str(out["rigidity"]), "--sigmas", "0.1", "--out", str(tmp_path / "ev")])
@@ -158,7 +158,7 @@ def test_report_leaves_evaluations_out_of_the_tables(runs, tmp_path):
 def spatial_run(runs):
     """A relational run trained on a 3-D synthetic file (x-y-z keypoints)."""
     from arms.schema import write_episodes
-    from structure_learning.synthetic import synthetic_episodes
+    from structure_learning.data.synthetic import synthetic_episodes
 
     root, _, _ = runs
     data = root / "spatial_data"

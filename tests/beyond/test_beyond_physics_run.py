@@ -9,9 +9,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from arms.schema import read_episodes
+from structure_learning.data.synthetic import write_synthetic_datasets
 from structure_learning.models import rigidity
-from structure_learning.synthetic import write_synthetic_datasets
-from structure_learning.training import train
+from structure_learning.training.run import train
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 

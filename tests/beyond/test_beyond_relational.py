@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from structure_learning import transforms
+from structure_learning.data import transforms
+from structure_learning.data.synthetic import synthetic_episodes
 from structure_learning.models.relational import Relational, RelationalConfig, pair_evidence
-from structure_learning.synthetic import synthetic_episodes
 
 
 @pytest.fixture(scope="module")

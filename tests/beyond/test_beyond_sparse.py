@@ -89,7 +89,7 @@ def test_training_and_small_scenes_take_the_dense_path():
 
 
 def test_crowded_scene_same_predictions_as_dense_and_exact():
-    from structure_learning.predict import load_predictor
+    from structure_learning.inference.predictor import load_predictor
 
     net = load_predictor("relational").network
     kp, truth = crowded_scene(80, 200)

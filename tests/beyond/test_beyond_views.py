@@ -7,19 +7,16 @@ import pytest
 import torch
 
 from arms.camera import CameraView, plane_homography, project, scene_frame
-from structure_learning.corruption import (
-    Augment,
+from structure_learning.data.augment import Augment, augment_batch, merge_scenes, view_batch
+from structure_learning.data.corruption import (
     CameraRange,
     Corruption,
-    augment_batch,
     corrupt_keypoints,
     corruption,
     episode_link_scale,
-    merge_scenes,
-    view_batch,
     view_image,
 )
-from structure_learning.synthetic import synthetic_episodes
+from structure_learning.data.synthetic import synthetic_episodes
 
 
 @pytest.fixture(scope="module")

@@ -45,7 +45,7 @@ def make_packaged(path, name="transformer", n_frames=64, seed=0, features=None):
     """A randomly initialised model of the registry, saved as a packaged model file."""
     import torch
 
-    from structure_learning.checkpoints import PackagedModel, save_packaged
+    from structure_learning.inference.packaged import PackagedModel, save_packaged
     from structure_learning.models import build_model
 
     torch.manual_seed(seed)

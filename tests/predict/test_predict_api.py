@@ -8,8 +8,8 @@ import pytest
 from conftest import chain, chain_adjacency
 
 from structure_learning import infer_structure
-from structure_learning.api import StructureResult, StructureWarning
-from structure_learning.io import InputError
+from structure_learning.inference.api import StructureResult, StructureWarning
+from structure_learning.inference.readers import InputError
 
 
 def test_one_episode():

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from conftest import TINY, chain, make_packaged
 
-from structure_learning.checkpoints import (
+from structure_learning.inference.packaged import (
     CheckpointError,
     export_run,
     load_packaged,
     sha256_file,
 )
-from structure_learning.io import InputError
-from structure_learning.predict import load_predictor
+from structure_learning.inference.predictor import load_predictor
+from structure_learning.inference.readers import InputError
 
 
 def test_save_and_load_round_trip(tiny_packaged):
@@ -65,7 +65,7 @@ def _lightning_run(run_dir):
     from torch.utils.data import DataLoader
 
     from structure_learning.features import episode_features
-    from structure_learning.module import StructureModule
+    from structure_learning.training.lightning_module import StructureModule
 
     kp = np.stack([chain(3, t=64, seed=s) for s in range(2)])
     feats = episode_features(kp, None, {"nperseg": 16})
@@ -154,8 +154,8 @@ def test_export_refuses_what_is_not_a_run(tmp_path):
 
 
 def test_export_command_and_shipped_models(tmp_path, lightning_run, capsys, monkeypatch):
-    from structure_learning import checkpoints
-    from structure_learning.cli import main
+    from structure_learning.inference import packaged as checkpoints
+    from structure_learning.inference.cli import main
 
     run_dir, _ = lightning_run
     shipped = tmp_path / "pretrained"

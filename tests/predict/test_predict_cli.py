@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from conftest import chain
 
-from structure_learning.cli import main
+from structure_learning.inference.cli import main
 
 
 def run(argv, capsys):
@@ -253,6 +253,7 @@ def test_checksum_of_the_checkpoint_is_reported(tmp_path, capsys, tiny_packaged)
 
 
 def test_cli_formats_match_the_readers():
-    from structure_learning import cli, io
+    from structure_learning.inference import cli
+    from structure_learning.inference import readers as io
 
     assert cli.FORMATS == io.FORMATS

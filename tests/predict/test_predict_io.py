@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import chain
 
-from structure_learning.io import InputError, detect_format, read_keypoints
+from structure_learning.inference.readers import InputError, detect_format, read_keypoints
 
 NAMES = ["base", "elbow", "wrist", "tip"]
 

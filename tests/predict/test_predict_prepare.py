@@ -4,8 +4,13 @@ import numpy as np
 import pytest
 from conftest import chain
 
-from structure_learning.io import InputError
-from structure_learning.predict import MIN_FRAMES, load_predictor, normalise, prepare_keypoints
+from structure_learning.inference.predictor import (
+    MIN_FRAMES,
+    load_predictor,
+    normalise,
+    prepare_keypoints,
+)
+from structure_learning.inference.readers import InputError
 
 
 @pytest.mark.parametrize(

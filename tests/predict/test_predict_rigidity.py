@@ -81,7 +81,7 @@ def test_spanning_tree_keeps_one_tree_per_object():
 
 
 def test_evaluation_command_prints_both_variants(tmp_path, capsys):
-    from structure_learning.synthetic import write_synthetic_datasets
+    from structure_learning.data.synthetic import write_synthetic_datasets
 
     paths = write_synthetic_datasets(tmp_path, n_per_family=4, t=40)
     rigidity.main([str(paths["fixed"]), "--split", "seen"])

@@ -7,7 +7,7 @@ from conftest import chain, chain_adjacency
 
 from arms import camera
 from structure_learning import infer_structure, views
-from structure_learning.io import read_keypoints
+from structure_learning.inference.readers import read_keypoints
 
 
 def link_cv(x: np.ndarray, adjacency: np.ndarray) -> float:
@@ -129,7 +129,7 @@ def test_3d_keypoints_through_every_reader(fmt, tmp_path):
 
 
 def test_a_feature_model_says_it_reads_x_y_only(tiny_packaged):
-    from structure_learning.io import InputError
+    from structure_learning.inference.readers import InputError
 
     with pytest.raises(InputError, match="reads x-y keypoints only"):
         infer_structure(chain3d(3, t=80), checkpoint=str(tiny_packaged))

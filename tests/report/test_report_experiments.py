@@ -21,7 +21,7 @@ DATA = {"table_5_1": "seen", "table_5_2": "unseen", "table_5_3": "multi"}
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory) -> Path:
     """Tiny synthetic datasets of the four settings the experiments read."""
-    from structure_learning.synthetic import synthetic_episodes
+    from structure_learning.data.synthetic import synthetic_episodes
 
     d = tmp_path_factory.mktemp("data")
     for name, dynamic, objects in (
@@ -80,7 +80,7 @@ def _run_sweep(experiment: str, narrow: list[str], data_dir: Path, tmp_path: Pat
     assert got == sorted((m, k) for m in models for k in ("fixed", "dynamic"))
     assert {m["data"] for m in metrics} == {DATA[experiment]}
 
-    from structure_learning.report import build_report
+    from structure_learning.reporting.report import build_report
 
     doc = build_report([logs], tmp_path / "report")
     table = doc["tables"][experiment]

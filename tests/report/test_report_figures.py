@@ -9,9 +9,12 @@ import numpy as np
 import pytest
 from report_fakes import fake_predictions, write_run
 
-from structure_learning import report
-from structure_learning.report_figures import missed_by_length_figure, pick_episodes
-from structure_learning.report_psd import pair_psd_rmse
+from structure_learning.reporting import report
+from structure_learning.reporting.figures import (
+    missed_by_length_figure,
+    pair_psd_rmse,
+    pick_episodes,
+)
 
 PNG = b"\x89PNG"
 

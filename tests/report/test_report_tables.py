@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from report_fakes import write_run
 
-from structure_learning import report
-from structure_learning.report_runs import Stat, find_runs, group_runs
+from structure_learning.reporting import report
+from structure_learning.reporting.cells import Stat, find_runs, group_runs
 
 
 def _cell(doc: dict, table: str, **match) -> dict:

@@ -9,7 +9,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from arms.schema import write_episodes
-from structure_learning.synthetic import synthetic_episodes, write_synthetic_datasets
+from structure_learning.data.synthetic import synthetic_episodes, write_synthetic_datasets
 
 torch.set_num_threads(1)  # the tiny test models run fastest on one thread of a shared machine
 

@@ -3,13 +3,8 @@ import pytest
 import torch
 
 from arms.schema import read_episodes
-from structure_learning.data import (
-    DataError,
-    EpochBatchSampler,
-    ObjectDataModule,
-    PairDataModule,
-    pair_triples,
-)
+from structure_learning.data import DataError, EpochBatchSampler, pair_triples
+from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
 
 FEATURES = {"nperseg": 16}
 

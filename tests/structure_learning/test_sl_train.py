@@ -13,8 +13,8 @@ from omegaconf import OmegaConf
 
 from structure_learning.data import DataError
 from structure_learning.models import MODELS
-from structure_learning.module import load_net
-from structure_learning.training import train
+from structure_learning.training.lightning_module import load_net
+from structure_learning.training.run import train
 
 ROOT = Path(__file__).resolve().parents[2]
 CONF_DIR = ROOT / "conf"
@@ -225,7 +225,7 @@ def test_gpu_trainer_runs_one_batch(data_dir, tmp_path):
 
 
 def test_a_run_prints_one_line_per_epoch_unless_stdout_is_a_terminal(make_cfg, capsys, monkeypatch):
-    from structure_learning import training
+    from structure_learning.training import run as training
 
     common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
     _, objects = train(make_cfg("lstm_baseline", *common, "trainer.check_val_every_n_epoch=2"))

@@ -6,7 +6,7 @@
     >>> results = infer_structure([ep1, ep2, ep3])     # a list (or [N, T, K, D]) -> list
 
 Episodes of one shape are run through the model together, so a batch costs far less than the
-same episodes one by one. Input rules and clean-up: `structure_learning.predict`.
+same episodes one by one. Input rules and clean-up: `structure_learning.inference.predictor`.
 """
 
 from __future__ import annotations
@@ -156,8 +156,8 @@ def infer_structure(
     Returns a StructureResult, or a list of them for a batch. Raises InputError (a
     ValueError) with a one-line message for unusable input.
     """
-    from structure_learning.io import InputError
-    from structure_learning.predict import load_predictor, prepare_keypoints
+    from structure_learning.inference.predictor import load_predictor, prepare_keypoints
+    from structure_learning.inference.readers import InputError
 
     if not 0.0 <= float(threshold) <= 1.0:
         raise InputError(f"threshold must be a probability in [0, 1]; got {threshold}")

@@ -23,18 +23,19 @@ from omegaconf import DictConfig, OmegaConf
 
 from arms import help_groups
 from structure_learning import metrics as M
-from structure_learning.checkpoints import (
+from structure_learning.data import DataError
+from structure_learning.data.augment import augment as augment_spec
+from structure_learning.data.corruption import corrupt_episodes, corruption
+from structure_learning.data.episodes import ALL, pair_counts
+from structure_learning.inference.packaged import (
     CheckpointError,
     checkpoint_globals,
     load_training_checkpoint,
 )
-from structure_learning.corruption import augment as augment_spec
-from structure_learning.corruption import corrupt_episodes, corruption
-from structure_learning.data import DataError, ObjectDataModule, PairDataModule
-from structure_learning.data.episodes import ALL, pair_counts
 from structure_learning.models import MODEL_LEVEL, MODELS, model_config
-from structure_learning.module import StructureModule, net_state_dict
-from structure_learning.results import config_id, versions, write_metrics, write_predictions
+from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
+from structure_learning.training.lightning_module import StructureModule, net_state_dict
+from structure_learning.training.runs import config_id, versions, write_metrics, write_predictions
 
 log = logging.getLogger(__name__)
 

@@ -29,12 +29,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from structure_learning.io import InputError
+from structure_learning.inference.readers import InputError
 
 FORMAT = "structure-learning-model"
 FORMAT_VERSION = 1
 #: the folder packaged models ship in; `--model NAME` loads `NAME.pt` from it
-PRETRAINED_DIR = Path(__file__).with_name("pretrained")
+PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 
 
 class CheckpointError(InputError):
@@ -332,7 +332,7 @@ def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path,
     """Package a training run (its folder, or one of its .ckpt files) as a model file.
 
     Returns (path written, its sha256). CheckpointError (one line) for anything that is not a
-    checkpoint of `structure_learning.module.StructureModule`.
+    checkpoint of `structure_learning.training.lightning_module.StructureModule`.
     """
     from datetime import datetime, timezone
 

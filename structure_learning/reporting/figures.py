@@ -1,4 +1,5 @@
-"""The figures of the report (thesis Fig. 5.1-5.4), drawn from runs' predictions.h5 files.
+"""The figures of the report (thesis Fig. 5.1-5.4), drawn from runs' predictions.h5 files,
+and the PSD RMSE of keypoint pairs that Fig. 5.3 shows.
 
 Each function takes plain paths and arrays and writes one PNG; none uses pyplot's global state
 (figures are `matplotlib.figure.Figure` objects on the Agg canvas), so they run headless.
@@ -6,6 +7,7 @@ Each function takes plain paths and arrays and writes one PNG; none uses pyplot'
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,8 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
+from structure_learning.features import FeatureConfig, episode_features
 from structure_learning.metrics import miss_rate_by_length
-from structure_learning.report_psd import pair_psd_rmse
 
 DPI = 110
 #: link colours: right, false (predicted, not there), missed (there, not predicted)
@@ -135,6 +137,34 @@ def sample_predictions_figure(
     fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     fig.savefig(out, dpi=DPI)
     return out
+
+
+def pair_psd_rmse(
+    keypoints: np.ndarray,
+    adjacency: np.ndarray,
+    n_keypoints: np.ndarray,
+    config: FeatureConfig | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """RMSE over frequency between the PSD signals of every valid pair i < j of every episode.
+
+    The PSDs are the models' frequency inputs (`structure_learning.features`, default config,
+    the Welch segment shortened to the episode where it is longer).
+    keypoints [N, T, K_max, 2], adjacency [N, K_max, K_max], n_keypoints [N]
+    -> rmse [P, 2] (x and y coordinate) and linked [P] (adjacency of the pair, 0 or 1).
+    """
+    config = config or FeatureConfig()
+    t = keypoints.shape[1]
+    config = dataclasses.replace(config, nperseg=min(config.nperseg, t), cache="none")
+    psd = episode_features(keypoints, n_keypoints, config)["psd"]  # [N, K, F, 2]
+    rmse, linked = [], []
+    for n in range(keypoints.shape[0]):
+        k = int(n_keypoints[n])
+        i, j = np.triu_indices(k, 1)
+        rmse.append(np.sqrt(np.mean((psd[n, i] - psd[n, j]) ** 2, axis=1)))  # [P_n, 2]
+        linked.append(adjacency[n, i, j].astype(np.int8))
+    if not rmse:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int8)
+    return np.concatenate(rmse), np.concatenate(linked)
 
 
 def psd_rmse_figure(predictions: Path, out: Path, title: str, bins: int = 40) -> Path | None:

@@ -20,8 +20,8 @@ from datetime import datetime, timezone
 from importlib.resources import files
 from pathlib import Path
 
-from structure_learning import report_figures as figs
-from structure_learning.report_runs import TEST_METRICS, Cell, Stat, find_runs, group_runs
+from structure_learning.reporting import figures as figs
+from structure_learning.reporting.cells import TEST_METRICS, Cell, Stat, find_runs, group_runs
 
 DEFAULT_DIRS = ("multirun", "outputs")
 THESIS_MODELS = ("lstm_baseline", "lstm_jerk", "lstm_freq_jerk", "lstm_context", "transformer")

@@ -133,7 +133,7 @@ def synthetic_episodes(
         },
         splits={"seen": seen, "unseen": unseen, "tiny": tiny},
         attrs={
-            "config": "synthetic: structure_learning.synthetic",
+            "config": "synthetic: structure_learning.data.synthetic",
             "versions": "",
             "dim": dim,
             "motion": "planar" if dim == 2 else "spatial",

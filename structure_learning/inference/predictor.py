@@ -13,7 +13,7 @@ centred and scaled to unit RMS spread, so units, offset and scale do not matter.
 
 Models: `rigidity` and `rigidity_tree` (physics baselines, no training, any T and K, 2-D or
 3-D) and packaged trained models (those that read positions only, such as `relational`, take
-3-D keypoints as well; the feature models of the thesis read x-y) (`structure_learning.checkpoints`). A trained model sees sequences of
+3-D keypoints as well; the feature models of the thesis read x-y) (`structure_learning.inference.packaged`). A trained model sees sequences of
 the length it was trained on: longer inputs are cut into overlapping windows whose
 probabilities are averaged, shorter ones are resampled (linear interpolation) to that length.
 """
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from structure_learning.io import InputError
+from structure_learning.inference.readers import InputError
 
 #: fewest frames any model accepts (the distance statistics of `rigidity` need a few dozen
 #: frames of motion to separate links from joints)
@@ -117,7 +117,7 @@ def _list_names(names: list[str], idx: np.ndarray, most: int = 5) -> str:
 
 def _fill_missing(x: np.ndarray, missing: np.ndarray, names: list[str]) -> str:
     """Fill NaN in place by linear interpolation over time; returns the warning."""
-    from structure_learning.transforms import interpolate_gaps
+    from structure_learning.data.transforms import interpolate_gaps
 
     interpolate_gaps(x, missing)
     cols = np.flatnonzero(missing.any(axis=0))
@@ -331,8 +331,8 @@ class TrainedPredictor(Predictor):
 
 def predictor_from_packaged(packaged) -> TrainedPredictor:
     """A ready-to-run predictor from a `checkpoints.PackagedModel`."""
-    from structure_learning.checkpoints import CheckpointError
     from structure_learning.features import feature_config
+    from structure_learning.inference.packaged import CheckpointError
     from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
 
     try:
@@ -369,7 +369,7 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
 
 def available_models() -> list[dict]:
     """The models `--model` accepts: physics baselines first, then shipped packaged files."""
-    from structure_learning.checkpoints import pretrained_files
+    from structure_learning.inference.packaged import pretrained_files
 
     rows = [{"name": n, "kind": "physics", "description": d} for n, d in PHYSICS_MODELS.items()]
     for name, path in pretrained_files().items():
@@ -379,7 +379,7 @@ def available_models() -> list[dict]:
 
 def default_model() -> str:
     """`relational` when its packaged file is shipped (the most accurate model), else `rigidity`."""
-    from structure_learning.checkpoints import pretrained_files
+    from structure_learning.inference.packaged import pretrained_files
 
     return "relational" if "relational" in pretrained_files() else "rigidity"
 
@@ -388,7 +388,7 @@ def load_predictor(model: str | None = None, checkpoint: str | None = None) -> P
     """The predictor for `--model NAME` or `--checkpoint PATH`.
 
     The default is the shipped `relational` model, or `rigidity` where it is not installed."""
-    from structure_learning import checkpoints
+    from structure_learning.inference import packaged as checkpoints
 
     if checkpoint is not None:
         return predictor_from_packaged(checkpoints.load_packaged(checkpoint))

@@ -31,7 +31,7 @@ from torchmetrics.classification import (
     BinaryRecall,
 )
 
-from structure_learning.checkpoints import load_training_checkpoint
+from structure_learning.inference.packaged import load_training_checkpoint
 from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
 from structure_learning.models import output_bias as output_bias_of
 

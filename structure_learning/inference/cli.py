@@ -132,7 +132,7 @@ def _fail(message: str) -> int:
 
 
 def _predict(args) -> int:
-    from structure_learning.batch import is_pattern
+    from structure_learning.inference.batch import is_pattern
 
     if (
         args.out_dir
@@ -149,13 +149,13 @@ def _predict_many(args) -> int:
     """Several files, a folder or a glob: one JSON per file into --out-dir, a progress line."""
     import time
 
-    from structure_learning.batch import (
+    from structure_learning.inference.batch import (
         PredictOptions,
         expand_inputs,
         output_paths,
         predict_files,
     )
-    from structure_learning.io import InputError
+    from structure_learning.inference.readers import InputError
 
     if args.out or args.plot:
         return _fail("--out and --plot take one input file; for many, use --out-dir DIR")
@@ -218,9 +218,13 @@ def _predict_many(args) -> int:
 
 
 def _predict_one(args) -> int:
-    from structure_learning.api import infer_structure
-    from structure_learning.io import InputError, read_keypoints
-    from structure_learning.predict import load_predictor, plot_structure, prepare_keypoints
+    from structure_learning.inference.api import infer_structure
+    from structure_learning.inference.predictor import (
+        load_predictor,
+        plot_structure,
+        prepare_keypoints,
+    )
+    from structure_learning.inference.readers import InputError, read_keypoints
 
     try:
         # libraries' warnings would break the one-line errors; ours the result carries
@@ -255,8 +259,8 @@ def _predict_one(args) -> int:
 
 
 def _models(args) -> int:
-    from structure_learning.io import InputError
-    from structure_learning.predict import available_models, load_predictor
+    from structure_learning.inference.predictor import available_models, load_predictor
+    from structure_learning.inference.readers import InputError
 
     for row in available_models():
         line = f"{row['name']:<16} {row['kind']:<9} {row['description']}"
@@ -272,8 +276,8 @@ def _models(args) -> int:
 
 
 def _export(args) -> int:
-    from structure_learning.checkpoints import export_run
-    from structure_learning.io import InputError
+    from structure_learning.inference.packaged import export_run
+    from structure_learning.inference.readers import InputError
 
     try:
         path, sha = export_run(args.source, args.out)

@@ -17,9 +17,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from structure_learning.io import InputError
+from structure_learning.inference.readers import InputError
 
-#: extensions a folder is searched for (the readers of `structure_learning.io`)
+#: extensions a folder is searched for (the readers of `structure_learning.inference.readers`)
 KEYPOINT_EXTENSIONS = (".npz", ".npy", ".csv", ".h5", ".hdf5", ".slp")
 
 
@@ -84,7 +84,7 @@ def _load(options: PredictOptions, threads: int | None) -> None:
         import torch
 
         torch.set_num_threads(threads)
-    from structure_learning.predict import load_predictor
+    from structure_learning.inference.predictor import load_predictor
 
     _PREDICTOR = load_predictor(model=options.model, checkpoint=options.checkpoint)
 
@@ -93,9 +93,9 @@ def predict_one(path: Path, target: Path, options: PredictOptions) -> tuple[str 
     """Infer one file's structure and write its JSON: (error or None, a short note)."""
     import warnings
 
-    from structure_learning.api import infer_structure
-    from structure_learning.io import read_keypoints
-    from structure_learning.predict import prepare_keypoints
+    from structure_learning.inference.api import infer_structure
+    from structure_learning.inference.predictor import prepare_keypoints
+    from structure_learning.inference.readers import read_keypoints
 
     try:
         with warnings.catch_warnings():

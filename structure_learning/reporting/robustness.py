@@ -38,9 +38,9 @@ import yaml
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from structure_learning.corruption import corruption
 from structure_learning.data import DataError
-from structure_learning.report_runs import RunError, Stat, load_run
+from structure_learning.data.corruption import corruption
+from structure_learning.reporting.cells import RunError, Stat, load_run
 
 PHYSICS = ("rigidity", "rigidity_tree")
 #: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means,
@@ -211,7 +211,7 @@ def evaluate_runs(
     """Evaluate every run in every setting; returns the summary written to `out`. With
     `refit_physics`, the physics baselines are scored twice: with their clean threshold and
     with one refitted on the corrupted train and val parts (row `<model> refit`)."""
-    from structure_learning.training import train
+    from structure_learning.training.run import train
 
     out = Path(out)
     sources = []

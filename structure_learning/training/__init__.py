@@ -1,0 +1,6 @@
+"""Training: `run.train(cfg)` (the body of train.py), the LightningModule, the DataModules, and
+the run directory a training run writes (`runs`).
+
+Only this subpackage imports Lightning; `runs` does not, so reporting, robustness evaluation
+and export read run directories without it. Nothing is imported here, for that reason.
+"""
