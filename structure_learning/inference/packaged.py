@@ -23,13 +23,19 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import re
 import warnings
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from structure_learning.inference.readers import InputError
+from structure_learning.training.runs import (
+    CHECKPOINTS,
+    CheckpointError,
+    find_best_checkpoint,
+    load_training_checkpoint,
+    net_state_dict,
+    run_facts,
+)
 
 FORMAT = "structure-learning-model"
 FORMAT_VERSION = 1
@@ -37,8 +43,9 @@ FORMAT_VERSION = 1
 PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 
 
-class CheckpointError(InputError):
-    """A model file that is not one of ours; the message is one line for people."""
+class ModelFileError(InputError):
+    """A packaged model file (.pt) that is not one of ours; the message is one line for people.
+    (A Lightning checkpoint (.ckpt) that is not one of ours is `training.runs.CheckpointError`.)"""
 
 
 @dataclass
@@ -94,26 +101,26 @@ def save_packaged(model: PackagedModel, path: str | os.PathLike) -> str:
 
 
 def load_packaged(path: str | os.PathLike) -> PackagedModel:
-    """Load and check a packaged model file; CheckpointError (one line) if it is not ours."""
+    """Load and check a packaged model file; ModelFileError (one line) if it is not ours."""
     import torch
 
     path = Path(path)
     if not path.exists():
-        raise CheckpointError(f"checkpoint not found: {path}")
+        raise ModelFileError(f"checkpoint not found: {path}")
     if path.is_dir():
-        raise CheckpointError(f"{path} is a folder; pass a packaged model file (.pt)")
+        raise ModelFileError(f"{path} is a folder; pass a packaged model file (.pt)")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # torch's notes on pickle protocols
             content = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError:  # a weights-only load refused something in the file
-        raise CheckpointError(
+        raise ModelFileError(
             f"{path} is not a structure-learning model file: it does not load safely (it holds "
             "Python objects besides tensors, which are never loaded); make one with "
             "`structure-learning export`"
         ) from None
     except Exception:  # not a zip or pickle at all, or a truncated one
-        raise CheckpointError(
+        raise ModelFileError(
             f"{path} is not a structure-learning model file: it does not load safely (not a "
             "torch file, or truncated); make one with `structure-learning export`"
         ) from None
@@ -126,10 +133,10 @@ def _check_content(content, path: Path) -> PackagedModel:
         hint = ""
         if isinstance(content, dict) and "pytorch-lightning_version" in content:
             hint = " (it is a Lightning checkpoint: convert it with `structure-learning export`)"
-        raise CheckpointError(f"{not_ours}{hint or '; make one with `structure-learning export`'}")
+        raise ModelFileError(f"{not_ours}{hint or '; make one with `structure-learning export`'}")
     version = content.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
-        raise CheckpointError(
+        raise ModelFileError(
             f"{path} has model-file format version {version}; this structure-learning reads "
             f"up to {FORMAT_VERSION}: upgrade the package"
         )
@@ -139,15 +146,15 @@ def _check_content(content, path: Path) -> PackagedModel:
 
     name = content.get("model")
     if name not in MODELS:
-        raise CheckpointError(
+        raise ModelFileError(
             f"{path} holds model '{name}', which this structure-learning does not know "
             f"(known: {', '.join(MODELS)})"
         )
     for key in ("model_kwargs", "feature_config", "state_dict"):
         if not isinstance(content.get(key), dict):
-            raise CheckpointError(f"{not_ours}: field '{key}' is missing or not a mapping")
+            raise ModelFileError(f"{not_ours}: field '{key}' is missing or not a mapping")
     if not all(isinstance(v, torch.Tensor) for v in content["state_dict"].values()):
-        raise CheckpointError(f"{not_ours}: its state_dict holds something other than tensors")
+        raise ModelFileError(f"{not_ours}: its state_dict holds something other than tensors")
     return PackagedModel(
         model=name,
         model_kwargs=dict(content["model_kwargs"]),
@@ -169,108 +176,7 @@ def pretrained_files() -> dict[str, Path]:
     return {p.stem: p for p in sorted(PRETRAINED_DIR.glob("*.pt"))}
 
 
-# -- training checkpoints: what train.py writes, and evaluate, export and resume read ----------
-
-
-def _library_globals() -> list:
-    """The only classes a training checkpoint may hold besides tensors and plain Python: the
-    pieces of a NumPy array and scalar. Checkpoints written before the RNG state was stored as
-    plain lists hold NumPy's RNG state (a uint32 array) and NumPy floats; these classes rebuild
-    data only, never call anything else."""
-    import numpy as np
-
-    try:
-        from numpy._core import multiarray
-    except ImportError:  # numpy < 2
-        from numpy.core import multiarray
-    return [
-        np.ndarray,
-        np.dtype,
-        multiarray._reconstruct,
-        multiarray.scalar,
-        np.dtypes.UInt32DType,
-        np.dtypes.Float64DType,
-    ]
-
-
-@contextmanager
-def checkpoint_globals():
-    """Around Lightning's own `weights_only=True` loads (resume, testing the best checkpoint):
-    allow `_library_globals()` and nothing else."""
-    import torch
-
-    with torch.serialization.safe_globals(_library_globals()):
-        yield
-
-
-def load_training_checkpoint(path: str | os.PathLike) -> dict:
-    """A Lightning checkpoint of StructureModule, loaded with `torch.load(weights_only=True)`,
-    so no code from the file runs; CheckpointError (one line naming the file) for a missing,
-    truncated or foreign file, or one that holds anything but tensors and plain Python."""
-    import torch
-
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"checkpoint {path} does not exist")
-    try:
-        with checkpoint_globals(), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            content = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as e:  # a weights-only load refused something in the file
-        found = re.search(r"GLOBAL (\S+)", str(e))
-        what = f"'{found.group(1)}'" if found else "a Python object"
-        raise CheckpointError(
-            f"checkpoint {path} is not one of structure-learning's training: it holds {what}, "
-            "which is never loaded"
-        ) from None
-    except Exception:  # not a zip or pickle at all, or a truncated one
-        raise CheckpointError(
-            f"checkpoint {path} cannot be read: not a torch checkpoint, or truncated"
-        ) from None
-    info = content.get("structure_learning") if isinstance(content, dict) else None
-    if not isinstance(info, dict) or not isinstance(content.get("state_dict"), dict):
-        raise CheckpointError(
-            f"checkpoint {path} is not one of structure-learning's training "
-            "(it has no 'structure_learning' entry)"
-        )
-    if not isinstance(info.get("model"), str) or not isinstance(info.get("model_kwargs"), dict):
-        raise CheckpointError(f"checkpoint {path}: its 'structure_learning' entry is incomplete")
-    if not all(isinstance(v, torch.Tensor) for v in content["state_dict"].values()):
-        raise CheckpointError(f"checkpoint {path}: its state_dict holds something besides tensors")
-    return content
-
-
 # -- export: a training run's Lightning checkpoint -> a packaged model file ---------------------
-
-
-def find_best_checkpoint(run_dir: Path) -> Path:
-    """The best checkpoint of a training run folder (`checkpoints/best.ckpt` as train.py
-    writes it, else the one the ModelCheckpoint callback recorded as best)."""
-    folder = run_dir / "checkpoints"
-    ckpts = sorted(folder.glob("*.ckpt")) if folder.is_dir() else sorted(run_dir.glob("*.ckpt"))
-    if not ckpts:
-        raise CheckpointError(
-            f"{run_dir} holds no Lightning checkpoint (no checkpoints/*.ckpt): is it the run "
-            "folder of `python train.py`?"
-        )
-    names = {p.name: p for p in ckpts}
-    if "best.ckpt" in names:
-        return names["best.ckpt"]
-    if "last.ckpt" in names:
-        last = load_training_checkpoint(names["last.ckpt"])
-        for state in (last.get("callbacks") or {}).values():
-            best = Path(str(state.get("best_model_path", "")) if isinstance(state, dict) else "")
-            if best.name in names and best.name != "last.ckpt":
-                return names[best.name]
-    others = [p for p in ckpts if p.name != "last.ckpt"]
-    if len(others) == 1:
-        return others[0]
-    if not others:
-        return names["last.ckpt"]
-    raise CheckpointError(
-        f"{run_dir} holds several checkpoints ({', '.join(p.name for p in ckpts)}) and none is "
-        "marked best; pass the one to export"
-    )
 
 
 def _one_line(e: BaseException) -> str:
@@ -291,43 +197,6 @@ def _plain(value):
     return value
 
 
-def _run_facts(run_dir: Path) -> dict:
-    """What a run folder says about the run: metrics.json, the train command, T of its data."""
-    import json
-
-    facts: dict = {"metrics": {}, "card": {}, "train_command": "", "n_frames": None}
-    metrics_file = run_dir / "metrics.json"
-    if metrics_file.is_file():
-        try:
-            m = json.loads(metrics_file.read_text())
-        except (OSError, ValueError):
-            m = {}
-        facts["metrics"] = dict(m.get("test") or {})
-        keys = ("data", "kinematics", "seed", "trainer", "config_id", "run_time_s")
-        facts["card"] = {k: m[k] for k in keys if k in m}
-        if "versions" in m:
-            facts["card"]["versions"] = m["versions"]
-    overrides = run_dir / ".hydra" / "overrides.yaml"
-    if overrides.is_file():
-        import yaml
-
-        try:
-            args = yaml.safe_load(overrides.read_text()) or []
-            facts["train_command"] = " ".join(["python train.py", *map(str, args)])
-        except (OSError, yaml.YAMLError):
-            pass
-    predictions = run_dir / "predictions.h5"
-    if predictions.is_file():
-        import h5py
-
-        try:
-            with h5py.File(predictions, "r") as f:
-                facts["n_frames"] = int(f["keypoints"].shape[1])
-        except (OSError, KeyError, IndexError):
-            pass
-    return facts
-
-
 def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path, str]:
     """Package a training run (its folder, or one of its .ckpt files) as a model file.
 
@@ -343,15 +212,15 @@ def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path,
         run_dir, ckpt = source, find_best_checkpoint(source)
     elif source.suffix == ".ckpt":
         ckpt = source
-        run_dir = source.parent.parent if source.parent.name == "checkpoints" else source.parent
+        run_dir = source.parent.parent if source.parent.name == CHECKPOINTS else source.parent
     else:
         raise CheckpointError(
             f"{source} is neither a training run folder nor a Lightning checkpoint (.ckpt)"
         )
     content = load_training_checkpoint(ckpt)
     info = content["structure_learning"]
-    state = {k[4:]: v for k, v in content["state_dict"].items() if k.startswith("net.")}
-    facts = _run_facts(run_dir)
+    state = net_state_dict(content)
+    facts = run_facts(run_dir)
     n_frames = facts["n_frames"]
     packaged = PackagedModel(
         model=str(info["model"]),

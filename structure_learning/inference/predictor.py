@@ -332,7 +332,7 @@ class TrainedPredictor(Predictor):
 def predictor_from_packaged(packaged) -> TrainedPredictor:
     """A ready-to-run predictor from a `checkpoints.PackagedModel`."""
     from structure_learning.features import feature_config
-    from structure_learning.inference.packaged import CheckpointError
+    from structure_learning.inference.packaged import ModelFileError
     from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
 
     try:
@@ -341,7 +341,7 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
         cfg = feature_config(packaged.feature_config)
     except (ValueError, RuntimeError, TypeError) as e:
         reason = str(e).strip().splitlines()[0]
-        raise CheckpointError(
+        raise ModelFileError(
             f"{packaged.path}: its weights do not fit model '{packaged.model}': {reason[:160]}"
         ) from None
     network.eval()

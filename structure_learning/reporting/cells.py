@@ -1,66 +1,25 @@
-"""Finished training runs, found on disk and grouped into table cells.
+"""Finished training runs (`training.runs.find_runs`) grouped into table cells.
 
-A run is a directory holding the `metrics.json` that `train.py` writes (see docs/CONTRACTS.md),
-usually with a `predictions.h5` beside it. Runs are grouped into cells by
+Runs are grouped into cells by
 (model, data, kinematics, config_id), so runs of different configs never mix; inside a cell the
 seeds are aggregated as mean and sample standard deviation (ddof=1).
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import h5py
 import numpy as np
+
+from structure_learning.training.runs import METRICS, Run
 
 #: the scalar test metrics aggregated per cell (fractions in [0, 1]; None where not defined)
 TEST_METRICS = ("f1", "precision", "recall", "ap", "inter_structure_fp_rate")
 
 CellKey = tuple[str, str, str, str]  # (model, data, kinematics, config_id)
-
-
-class RunError(ValueError):
-    """A metrics.json that cannot be read as a training run; the message is one line."""
-
-
-@dataclass
-class Run:
-    """One finished training run: its directory and the contents of its metrics.json."""
-
-    path: Path
-    metrics: dict
-
-    @property
-    def key(self) -> CellKey:
-        m = self.metrics
-        return (str(m["model"]), str(m["data"]), str(m["kinematics"]), str(m["config_id"]))
-
-    @property
-    def seed(self) -> int:
-        return int(self.metrics["seed"])
-
-    @property
-    def predictions(self) -> Path | None:
-        p = self.path / "predictions.h5"
-        return p if p.is_file() else None
-
-    def dataset(self) -> str | None:
-        """The dataset file the run was tested on (metrics.json or predictions.h5), if known."""
-        if self.metrics.get("dataset"):
-            return str(self.metrics["dataset"])
-        if self.predictions is None:
-            return None
-        try:
-            with h5py.File(self.predictions, "r") as f:
-                value = f.attrs.get("dataset")
-        except OSError:
-            return None
-        return None if value is None else str(value)
 
 
 @dataclass
@@ -146,41 +105,6 @@ def _isnan(x: object) -> bool:
     return isinstance(x, float) and math.isnan(x)
 
 
-def load_run(metrics_path: Path) -> Run:
-    """Read one metrics.json; raises RunError when it lacks the fields a cell needs."""
-    try:
-        metrics = json.loads(metrics_path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise RunError(f"{metrics_path} is not readable JSON ({err})") from None
-    if not isinstance(metrics, dict):
-        raise RunError(f"{metrics_path} does not hold a JSON object")
-    missing = [k for k in ("model", "data", "kinematics", "seed", "config_id") if k not in metrics]
-    if missing:
-        raise RunError(f"{metrics_path} lacks {', '.join(missing)}; it is not a training run")
-    return Run(path=metrics_path.parent, metrics=metrics)
-
-
-def find_runs(dirs: Sequence[str | os.PathLike]) -> tuple[list[Run], list[str]]:
-    """Every run under `dirs` (searched recursively), and one-line notes on files skipped."""
-    runs, notes = [], []
-    seen: set[Path] = set()
-    for d in dirs:
-        d = Path(d)
-        if not d.exists():
-            continue
-        paths = [d] if d.is_file() else sorted(d.rglob("metrics.json"))
-        for p in paths:
-            p = p.resolve()
-            if p in seen:
-                continue
-            seen.add(p)
-            try:
-                runs.append(load_run(p))
-            except RunError as err:
-                notes.append(str(err))
-    return runs, notes
-
-
 def group_runs(runs: Iterable[Run]) -> list[Cell]:
     """Cells of runs sharing (model, data, kinematics, config_id), sorted by key.
 
@@ -194,9 +118,7 @@ def group_runs(runs: Iterable[Run]) -> list[Cell]:
     for key in sorted(by_key):
         kept, dropped = [], []
         for seed in sorted(by_key[key]):
-            copies = sorted(
-                by_key[key][seed], key=lambda r: (r.path / "metrics.json").stat().st_mtime
-            )
+            copies = sorted(by_key[key][seed], key=lambda r: (r.path / METRICS).stat().st_mtime)
             kept.append(copies[-1])
             dropped.extend(c.path for c in copies[:-1])
         cells.append(Cell(key=key, runs=kept, dropped=dropped))

@@ -21,7 +21,8 @@ from importlib.resources import files
 from pathlib import Path
 
 from structure_learning.reporting import figures as figs
-from structure_learning.reporting.cells import TEST_METRICS, Cell, Stat, find_runs, group_runs
+from structure_learning.reporting.cells import TEST_METRICS, Cell, Stat, group_runs
+from structure_learning.training.runs import find_runs
 
 DEFAULT_DIRS = ("multirun", "outputs")
 THESIS_MODELS = ("lstm_baseline", "lstm_jerk", "lstm_freq_jerk", "lstm_context", "transformer")

@@ -40,7 +40,9 @@ from omegaconf.errors import OmegaConfBaseException
 
 from structure_learning.data import DataError
 from structure_learning.data.corruption import corruption
-from structure_learning.reporting.cells import RunError, Stat, load_run
+from structure_learning.reporting.cells import Stat
+from structure_learning.training import runs
+from structure_learning.training.runs import RunError, load_run
 
 PHYSICS = ("rigidity", "rigidity_tree")
 #: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means,
@@ -99,15 +101,15 @@ def _targets(node) -> list[str]:
 
 def _source(run_dir: Path) -> tuple[dict, object]:
     """(metrics, config) of a finished run."""
-    if not (run_dir / "config.yaml").is_file():
+    if not (run_dir / runs.CONFIG).is_file():
         raise EvaluateError(f"{run_dir} has no config.yaml: it is not a train.py run directory")
     try:
-        metrics = load_run(run_dir / "metrics.json").metrics
+        metrics = load_run(run_dir / runs.METRICS).metrics
     except RunError as err:
         raise EvaluateError(str(err)) from None
     if metrics.get("evaluated_checkpoint") or metrics.get("corrupt", "none") != "none":
         raise EvaluateError(f"{run_dir} is itself an evaluation, not a training run")
-    config = run_dir / "config.yaml"
+    config = run_dir / runs.CONFIG
     not_a_run = f"{config} is not the config of a train.py run"
     try:
         cfg = OmegaConf.load(config)
@@ -150,7 +152,7 @@ def _setting_cfg(
         cfg.model.cv_threshold = float(metrics["cv_threshold"])  # fitted on the clean data
         cfg.checkpoint = None
     else:
-        best = run_dir / "checkpoints" / "best.ckpt"
+        best = run_dir / runs.CHECKPOINTS / runs.BEST
         if not best.is_file():
             raise EvaluateError(f"{run_dir} has no checkpoints/best.ckpt")
         cfg.checkpoint = str(best.resolve())
@@ -229,7 +231,7 @@ def evaluate_runs(
         for value in values:
             name = _setting_name(kind, value)
             target = out / "runs" / (d.name + (",refit" if refit else "")) / name
-            done = target / "metrics.json"
+            done = target / runs.METRICS
             if done.is_file():
                 result = json.loads(done.read_text())
                 log(f"{target.parent.name} {name}: done before (f1 {result['test']['f1']:.4f})")

@@ -10,7 +10,7 @@ so a checkpoint is rebuilt from its `structure_learning` entry:
     net = build_model(info["model"], **info["model_kwargs"])
     net.load_state_dict(net_state_dict(ckpt))
 
-(`load_net(path)` does both.) What the module adds to a checkpoint is plain Python and tensors
+(`training.runs.load_net(path)` does both.) What the module adds to a checkpoint is plain Python and tensors
 only, so `torch.load(weights_only=True)` reads it and no code from a checkpoint file ever runs.
 """
 
@@ -31,9 +31,9 @@ from torchmetrics.classification import (
     BinaryRecall,
 )
 
-from structure_learning.inference.packaged import load_training_checkpoint
 from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
 from structure_learning.models import output_bias as output_bias_of
+from structure_learning.training.runs import checkpoint_block
 
 
 def _metrics(prefix: str, threshold: float) -> MetricCollection:
@@ -195,15 +195,15 @@ class StructureModule(L.LightningModule):
     # -- checkpoints: enough to rebuild the net, and to resume bit for bit ------------------
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         hp = self.hparams
-        checkpoint["structure_learning"] = {
-            "model": hp.model,
-            "model_kwargs": dict(hp.model_kwargs or {}),
-            "level": self.level,
-            "inputs": list(self.inputs),
-            "features": dict(hp.features or {}),
-            "k_max": hp.k_max,
-            "threshold": hp.threshold,
-        }
+        checkpoint["structure_learning"] = checkpoint_block(
+            model=hp.model,
+            model_kwargs=dict(hp.model_kwargs or {}),
+            level=self.level,
+            inputs=list(self.inputs),
+            features=dict(hp.features or {}),
+            k_max=hp.k_max,
+            threshold=hp.threshold,
+        )
         checkpoint["history"] = list(self.history)
         name, key, pos, has_gauss, gauss = np.random.get_state()
         checkpoint["rng"] = {  # a tensor, lists and numbers: no NumPy objects in the file
@@ -223,18 +223,3 @@ class StructureModule(L.LightningModule):
             name, key, pos, has_gauss, gauss = rng["numpy"]
             np.random.set_state((name, np.asarray(key, np.uint32), pos, has_gauss, gauss))
             random.setstate(rng["python"])
-
-
-def net_state_dict(checkpoint: dict) -> dict[str, torch.Tensor]:
-    """The plain model's weights from a Lightning checkpoint of StructureModule."""
-    return {k[4:]: v for k, v in checkpoint["state_dict"].items() if k.startswith("net.")}
-
-
-def load_net(path, map_location="cpu"):
-    """(model in eval mode, the checkpoint's `structure_learning` info dict) from a checkpoint;
-    CheckpointError (one line) for a file that is not one."""
-    ckpt = load_training_checkpoint(path)
-    info = ckpt["structure_learning"]
-    net = build_model(info["model"], **info["model_kwargs"])
-    net.load_state_dict(net_state_dict(ckpt))
-    return net.to(map_location).eval(), info

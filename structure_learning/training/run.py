@@ -27,15 +27,24 @@ from structure_learning.data import DataError
 from structure_learning.data.augment import augment as augment_spec
 from structure_learning.data.corruption import corrupt_episodes, corruption
 from structure_learning.data.episodes import ALL, pair_counts
-from structure_learning.inference.packaged import (
-    CheckpointError,
-    checkpoint_globals,
-    load_training_checkpoint,
-)
 from structure_learning.models import MODEL_LEVEL, MODELS, model_config
 from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
-from structure_learning.training.lightning_module import StructureModule, net_state_dict
-from structure_learning.training.runs import config_id, versions, write_metrics, write_predictions
+from structure_learning.training.lightning_module import StructureModule
+from structure_learning.training.runs import (
+    CHECKPOINTS,
+    CONFIG,
+    LAST,
+    METRICS,
+    PREDICTIONS,
+    CheckpointError,
+    checkpoint_globals,
+    config_id,
+    load_training_checkpoint,
+    net_state_dict,
+    versions,
+    write_metrics,
+    write_predictions,
+)
 
 log = logging.getLogger(__name__)
 
@@ -238,7 +247,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     dm.setup()  # bad input fails here, before anything is written
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    (out_dir / CONFIG).write_text(OmegaConf.to_yaml(cfg, resolve=True))
     counts = dm.pair_counts
     print(
         f"pairs ({dm.path.name}, split {dm.split}): "
@@ -267,7 +276,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
 
     ckpt_path = None
     if cfg.get("resume"):
-        last = out_dir / "checkpoints" / "last.ckpt"
+        last = out_dir / CHECKPOINTS / LAST
         if last.is_file():
             _check_checkpoint(last, "; remove it to start afresh")
             ckpt_path = str(last)
@@ -445,9 +454,9 @@ def evaluate_and_write(
     }
     if not write:
         return metrics
-    write_metrics(out_dir / "metrics.json", metrics)
+    write_metrics(out_dir / METRICS, metrics)
     write_predictions(
-        out_dir / "predictions.h5",
+        out_dir / PREDICTIONS,
         {
             "probs": probs,
             "adjacency": adjacency.astype(np.uint8),
@@ -473,7 +482,7 @@ def evaluate_and_write(
     print(
         f"test {m.name} on {path.name}/{split}: f1 {t['f1']:.4f} precision "
         f"{t['precision']:.4f} recall {t['recall']:.4f} ap {t['ap']:.4f} "
-        f"({t['n_pairs']} pairs) -> {out_dir / 'metrics.json'}",
+        f"({t['n_pairs']} pairs) -> {out_dir / METRICS}",
         flush=True,
     )
     return metrics
@@ -498,7 +507,7 @@ def fit_physics(cfg: DictConfig) -> tuple[dict, dict]:
     episodes = corrupt_episodes(episodes, parts, spec)
     out_dir = Path(cfg.paths.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    (out_dir / CONFIG).write_text(OmegaConf.to_yaml(cfg, resolve=True))
     arrays = episodes.arrays
     fit_on = np.concatenate([parts["train"], parts["val"]])
     cv_threshold = cfg.model.get("cv_threshold", "fit")

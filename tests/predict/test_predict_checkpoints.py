@@ -6,14 +6,10 @@ import numpy as np
 import pytest
 from conftest import TINY, chain, make_packaged
 
-from structure_learning.inference.packaged import (
-    CheckpointError,
-    export_run,
-    load_packaged,
-    sha256_file,
-)
+from structure_learning.inference.packaged import export_run, load_packaged, sha256_file
 from structure_learning.inference.predictor import load_predictor
 from structure_learning.inference.readers import InputError
+from structure_learning.training.runs import CheckpointError
 
 
 def test_save_and_load_round_trip(tiny_packaged):

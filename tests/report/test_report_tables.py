@@ -10,7 +10,8 @@ import pytest
 from report_fakes import write_run
 
 from structure_learning.reporting import report
-from structure_learning.reporting.cells import Stat, find_runs, group_runs
+from structure_learning.reporting.cells import Stat, group_runs
+from structure_learning.training.runs import find_runs
 
 
 def _cell(doc: dict, table: str, **match) -> dict:

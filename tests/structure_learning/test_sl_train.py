@@ -13,8 +13,8 @@ from omegaconf import OmegaConf
 
 from structure_learning.data import DataError
 from structure_learning.models import MODELS
-from structure_learning.training.lightning_module import load_net
 from structure_learning.training.run import train
+from structure_learning.training.runs import load_net
 
 ROOT = Path(__file__).resolve().parents[2]
 CONF_DIR = ROOT / "conf"

@@ -19,9 +19,9 @@ from conftest import SMALL_NETS, compose_train
 
 from structure_learning.data import DataError
 from structure_learning.inference.cli import main as cli
-from structure_learning.inference.packaged import load_training_checkpoint
 from structure_learning.reporting import robustness as evaluate
 from structure_learning.training.run import train
+from structure_learning.training.runs import load_training_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ["model=lstm_baseline", *SMALL_NETS["lstm_baseline"]]
