@@ -30,17 +30,8 @@ from structure_learning.inference.readers import InputError
 #: fewest frames any model accepts (the distance statistics of `rigidity` need a few dozen
 #: frames of motion to separate links from joints)
 MIN_FRAMES = 20
-#: the inputs of a model that reads raw positions only (relational): any T >= MIN_FRAMES works
-GEOMETRY_INPUTS = {"keypoints", "mask"}
 #: at most this many windows of a long sequence are run through a trained model
 MAX_WINDOWS = 8
-
-PHYSICS_MODELS = {
-    "rigidity": "physics baseline: a pair is linked when its distance stays constant "
-    "(coefficient of variation below a threshold); no training",
-    "rigidity_tree": "rigidity, then a minimum spanning tree per connected object "
-    "(n - 1 links per object); no training",
-}
 
 
 def prepare_keypoints(
@@ -198,7 +189,9 @@ class TrainedPredictor(Predictor):
     @property
     def geometry_only(self) -> bool:
         """The network reads raw positions only (no per-keypoint features of a fixed T)."""
-        return set(self.inputs) <= GEOMETRY_INPUTS
+        from structure_learning.models import POSITION_INPUTS
+
+        return set(self.inputs) <= POSITION_INPUTS
 
     @property
     def keeps_units(self) -> bool:
@@ -333,7 +326,14 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
     """A ready-to-run predictor from a `checkpoints.PackagedModel`."""
     from structure_learning.features import feature_config
     from structure_learning.inference.packaged import ModelFileError
-    from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
+    from structure_learning.models import (
+        MODEL_INPUTS,
+        MODEL_LEVEL,
+        build_model,
+        config_default,
+        needs_context,
+        reads_positions_only,
+    )
 
     try:
         network = build_model(packaged.model, **packaged.model_kwargs)
@@ -346,18 +346,20 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
         ) from None
     network.eval()
     n_frames = packaged.input.get("n_frames")
-    geometry_only = set(MODEL_INPUTS[packaged.model]) <= GEOMETRY_INPUTS
-    min_frames = MIN_FRAMES if geometry_only else max(MIN_FRAMES, cfg.nperseg)
-    k_max = packaged.model_kwargs.get("k_max") if MODEL_LEVEL[packaged.model] == "pair" else None
-    if packaged.model == "lstm_context" and k_max is None:
-        k_max = 16
+    name = packaged.model
+    min_frames = MIN_FRAMES if reads_positions_only(name) else max(MIN_FRAMES, cfg.nperseg)
+    max_keypoints = None
+    if needs_context(name):  # the context has a fixed number of keypoint slots
+        max_keypoints = packaged.model_kwargs.get("k_max")
+        if max_keypoints is None:
+            max_keypoints = config_default(name, "k_max")
     return TrainedPredictor(
         name=Path(packaged.path).stem if packaged.path else packaged.model,
         min_frames=min_frames,
         checkpoint=packaged.path,
         sha256=packaged.sha256,
         description=f"trained {packaged.model}",
-        max_keypoints=k_max if packaged.model == "lstm_context" else None,
+        max_keypoints=max_keypoints,
         info={"train_command": packaged.train_command, "metrics": packaged.metrics},
         packaged=packaged,
         network=network,
@@ -370,6 +372,7 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
 def available_models() -> list[dict]:
     """The models `--model` accepts: physics baselines first, then shipped packaged files."""
     from structure_learning.inference.packaged import pretrained_files
+    from structure_learning.models import PHYSICS_MODELS
 
     rows = [{"name": n, "kind": "physics", "description": d} for n, d in PHYSICS_MODELS.items()]
     for name, path in pretrained_files().items():
@@ -392,9 +395,11 @@ def load_predictor(model: str | None = None, checkpoint: str | None = None) -> P
 
     if checkpoint is not None:
         return predictor_from_packaged(checkpoints.load_packaged(checkpoint))
+    from structure_learning.models import PHYSICS_MODELS, is_physics
+
     shipped = checkpoints.pretrained_files()
     model = model or default_model()
-    if model in PHYSICS_MODELS:
+    if is_physics(model):
         return RigidityPredictor(
             name=model, description=PHYSICS_MODELS[model], tree=model == "rigidity_tree"
         )

@@ -3,6 +3,12 @@
     build_model(name, **kwargs) -> nn.Module     kwargs are the fields of the model's config
     MODEL_LEVEL[name] -> "pair" | "object"
     MODEL_INPUTS[name] -> names of the forward arguments, in order
+    PHYSICS_MODELS[name] -> what a physics baseline does (no network, no training)
+
+What training, predict and evaluate ask of a model by name (capabilities, one place):
+`is_physics`, `reads_positions_only` (raw keypoints, any T, 2-D or 3-D), `reads_features`
+(the thesis' per-keypoint features of a fixed T, x-y only), `needs_context` (pair models that
+also see the episode's other keypoints, in a fixed number of slots).
 
 Features (see `structure_learning.features.keypoint_features`) per keypoint: `xy` x-y
 positions [T, 2], `jerk` their time gradient [T, 2], `psd` their Welch PSD [F, 2], each scaled
@@ -24,6 +30,8 @@ to [0, 1]. Forward signatures (B batch, T frames, F frequency bins, K keypoint s
 Pair models see the pair (i, j) with i < j as member 0 and 1 of dimension 2. The logits of the
 transformer are symmetric; only the upper triangle of the valid block is trained on.
 `lstm_context` needs `k_max` (neighbour slots), which training sets from the dataset.
+The physics baselines `rigidity` and `rigidity_tree` (structure_learning/models/rigidity.py)
+read raw positions and need no training; they are registered in PHYSICS_MODELS.
 """
 
 from __future__ import annotations
@@ -50,6 +58,44 @@ MODELS: dict[str, tuple[type[nn.Module], type]] = {
 }
 MODEL_LEVEL: dict[str, str] = {name: cls.level for name, (cls, _) in MODELS.items()}
 MODEL_INPUTS: dict[str, tuple[str, ...]] = {name: cls.inputs for name, (cls, _) in MODELS.items()}
+
+#: models that need no training (structure_learning/models/rigidity.py): name -> what it does
+PHYSICS_MODELS: dict[str, str] = {
+    "rigidity": "physics baseline: a pair is linked when its distance stays constant "
+    "(coefficient of variation below a threshold); no training",
+    "rigidity_tree": "rigidity, then a minimum spanning tree per connected object "
+    "(n - 1 links per object); no training",
+}
+#: the inputs of a model that reads raw positions only
+POSITION_INPUTS = frozenset({"keypoints", "mask"})
+
+
+def is_physics(name: str) -> bool:
+    """A physics baseline: no network, no training, no checkpoint."""
+    return name in PHYSICS_MODELS
+
+
+def reads_positions_only(name: str) -> bool:
+    """Reads raw keypoint positions only (a physics baseline, or a network such as relational):
+    any T, 2-D or 3-D keypoints, NaN for missing ones. An unknown name counts as one (it asks
+    for no features)."""
+    return is_physics(name) or set(MODEL_INPUTS.get(name, POSITION_INPUTS)) <= POSITION_INPUTS
+
+
+def reads_features(name: str) -> bool:
+    """Reads the per-keypoint features (x-y, jerk, PSD of a fixed T; its input size depends
+    on them): the thesis models."""
+    return not reads_positions_only(name)
+
+
+def needs_context(name: str) -> bool:
+    """A pair model that also sees the episode's other keypoints (in `k_max` slots)."""
+    return "ctx_xy" in MODEL_INPUTS.get(name, ())
+
+
+def config_default(name: str, field: str):
+    """The default of a field of model `name`'s config dataclass (e.g. `k_max`)."""
+    return {f.name: f.default for f in dataclasses.fields(MODELS[name][1])}[field]
 
 
 def register_model(name: str, cls: type[nn.Module], config_cls: type) -> None:
@@ -98,8 +144,15 @@ __all__ = [
     "MODELS",
     "MODEL_INPUTS",
     "MODEL_LEVEL",
+    "PHYSICS_MODELS",
+    "POSITION_INPUTS",
     "build_model",
+    "config_default",
+    "is_physics",
     "model_config",
+    "needs_context",
     "output_bias",
+    "reads_features",
+    "reads_positions_only",
     "register_model",
 ]

@@ -44,7 +44,6 @@ from structure_learning.reporting.cells import Stat
 from structure_learning.training import runs
 from structure_learning.training.runs import RunError, load_run
 
-PHYSICS = ("rigidity", "rigidity_tree")
 #: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means,
 #: the figure's x axis, the factor from a setting to that axis)
 CORRUPTIONS = {
@@ -137,6 +136,8 @@ def _source(run_dir: Path) -> tuple[dict, object]:
 def _setting_cfg(
     cfg, metrics: dict, run_dir: Path, out_dir: Path, kind: str, value, refit: bool = False
 ):
+    from structure_learning.models import is_physics, reads_features
+
     cfg = cfg.copy()
     OmegaConf.set_struct(cfg, False)
     cfg.paths.output_dir = str(out_dir)
@@ -144,11 +145,11 @@ def _setting_cfg(
     cfg.trainer_profile = str(metrics.get("trainer", "default"))
     cfg.resume = False
     cfg.corrupt = {"parts": ["test"], "seed": 0}
-    if str(cfg.model.name) in PHYSICS and refit:  # threshold fitted on the corrupted train+val
+    if is_physics(str(cfg.model.name)) and refit:  # threshold fitted on the corrupted train+val
         cfg.model.cv_threshold = "fit"
         cfg.corrupt.parts = ["train", "val", "test"]
         cfg.checkpoint = None
-    elif str(cfg.model.name) in PHYSICS:
+    elif is_physics(str(cfg.model.name)):
         cfg.model.cv_threshold = float(metrics["cv_threshold"])  # fitted on the clean data
         cfg.checkpoint = None
     else:
@@ -160,7 +161,7 @@ def _setting_cfg(
         key, cast = CORRUPTIONS[kind][:2]
         cfg.corrupt[key] = cast(value)
         if kind == "frames" and int(value) < int(cfg.features.nperseg):
-            if _reads_features(str(cfg.model.name)):
+            if reads_features(str(cfg.model.name)):
                 raise EvaluateError(
                     f"{run_dir.name}: model {cfg.model.name} reads features over a "
                     f"{cfg.features.nperseg}-frame Welch segment; it cannot be scored on clips "
@@ -179,14 +180,6 @@ def _setting_cfg(
         cfg.data.name = path.stem
         cfg.data.split = "all"
     return cfg
-
-
-def _reads_features(model: str) -> bool:
-    """Whether `model` reads the per-keypoint features (a trained model's input size then
-    depends on them); the physics baselines and `relational` read positions only."""
-    from structure_learning.models import MODEL_INPUTS
-
-    return not set(MODEL_INPUTS.get(model, ("keypoints",))) <= {"keypoints", "mask"}
 
 
 def _setting_name(kind: str, value) -> str:
@@ -213,6 +206,7 @@ def evaluate_runs(
     """Evaluate every run in every setting; returns the summary written to `out`. With
     `refit_physics`, the physics baselines are scored twice: with their clean threshold and
     with one refitted on the corrupted train and val parts (row `<model> refit`)."""
+    from structure_learning.models import is_physics
     from structure_learning.training.run import train
 
     out = Path(out)
@@ -225,7 +219,7 @@ def evaluate_runs(
         raise EvaluateError("no run directories given")
     jobs = [(d, metrics, cfg, False) for d, metrics, cfg in sources]
     if refit_physics and (kind in CORRUPTIONS or kind == "view"):
-        jobs += [(d, m, c, True) for d, m, c in sources if m["model"] in PHYSICS]
+        jobs += [(d, m, c, True) for d, m, c in sources if is_physics(m["model"])]
     results = []
     for d, metrics, cfg, refit in jobs:
         for value in values:

@@ -27,7 +27,14 @@ from structure_learning.data import DataError
 from structure_learning.data.augment import augment as augment_spec
 from structure_learning.data.corruption import corrupt_episodes, corruption
 from structure_learning.data.episodes import ALL, pair_counts
-from structure_learning.models import MODEL_LEVEL, MODELS, model_config
+from structure_learning.models import (
+    MODEL_LEVEL,
+    MODELS,
+    is_physics,
+    model_config,
+    needs_context,
+    reads_positions_only,
+)
 from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
 from structure_learning.training.lightning_module import StructureModule
 from structure_learning.training.runs import (
@@ -47,9 +54,6 @@ from structure_learning.training.runs import (
 )
 
 log = logging.getLogger(__name__)
-
-#: models that need no training (structure_learning/models/rigidity.py)
-PHYSICS_MODELS = ("rigidity", "rigidity_tree")
 
 
 def _dirname(overrides: str) -> str:
@@ -95,13 +99,13 @@ def build_datamodule(
         corrupt=_container(cfg.get("corrupt")),
         augment=_container(cfg.get("augment")),
         # models of raw positions read 3-D keypoints too; the feature models x-y only
-        dims=(2, 3) if set(MODELS[name][0].inputs) <= {"keypoints", "mask"} else (2,),
+        dims=(2, 3) if reads_positions_only(name) else (2,),
     )
     try:
         augmenting = augment_spec(_container(cfg.get("augment"))).active
     except ValueError as err:
         raise DataError(str(err)) from None
-    if augmenting and "keypoints" not in MODELS[name][0].inputs:
+    if augmenting and not reads_positions_only(name):
         raise DataError(
             f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "
             f"such as relational; model {name} reads features: corrupt the training part once "
@@ -110,7 +114,7 @@ def build_datamodule(
     if MODEL_LEVEL[name] == "pair":
         return PairDataModule(
             **kwargs,
-            context="ctx_xy" in MODELS[name][0].inputs,
+            context=needs_context(name),
             group_by_episode=bool(cfg.model.get("group_by_episode", False)),
         )
     return ObjectDataModule(**kwargs)
@@ -234,7 +238,7 @@ def _instantiate_all(group: DictConfig | None) -> list:
 def train(cfg: DictConfig) -> tuple[dict, dict]:
     """One run. Returns (metrics as written to metrics.json, objects: cfg, datamodule,
     module, trainer, probs)."""
-    if str(cfg.model.name) in PHYSICS_MODELS:
+    if is_physics(str(cfg.model.name)):
         return fit_physics(cfg)
     start = time.perf_counter()
     _quiet_lightning()

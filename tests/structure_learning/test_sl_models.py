@@ -151,3 +151,21 @@ def test_transformer_is_padding_invariant():
     y["psd"] = x["psd"].clone()
     y["psd"][0, 4:] = 9.0
     assert torch.allclose(_run(net, y)[0, :4, :4], ref[0, :4, :4], atol=1e-5)
+
+
+def test_the_registry_says_what_each_model_reads():
+    from structure_learning.models import (
+        PHYSICS_MODELS,
+        is_physics,
+        needs_context,
+        reads_features,
+        reads_positions_only,
+    )
+
+    assert set(PHYSICS_MODELS) == {"rigidity", "rigidity_tree"}
+    assert all(is_physics(n) and reads_positions_only(n) for n in PHYSICS_MODELS)
+    assert not any(is_physics(n) for n in MODELS)
+    assert reads_positions_only("relational") and not reads_features("relational")
+    thesis = ("lstm_baseline", "lstm_jerk", "lstm_freq_jerk", "lstm_context", "transformer")
+    assert all(reads_features(n) for n in thesis)
+    assert [n for n in MODELS if needs_context(n)] == ["lstm_context"]
