@@ -27,8 +27,9 @@ import torch
 import torch.nn.functional as F
 
 from structure_learning.models import MODEL_LEVEL
+from structure_learning.pairs import unordered_pair_mask
 from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
-from structure_learning.training.lightning_module import StructureModule, upper_valid_mask
+from structure_learning.training.lightning_module import StructureModule
 from structure_learning.training.run import _quiet_lightning
 
 MODELS = ("lstm_freq_jerk", "transformer")
@@ -65,7 +66,7 @@ def bare_epochs(module: StructureModule, loader, epochs: int, batches: int, leve
             if level == "pair":
                 target = batch["label"]
             else:
-                m = upper_valid_mask(batch["mask"])
+                m = unordered_pair_mask(batch["mask"])
                 logits, target = logits[m], batch["adjacency"][m]
             loss = F.binary_cross_entropy_with_logits(logits, target)
             opt.zero_grad(set_to_none=True)

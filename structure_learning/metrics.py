@@ -9,12 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from structure_learning.pairs import unordered_pair_mask, valid_keypoints
 
-def pair_mask(n_keypoints: np.ndarray, k_max: int) -> np.ndarray:
+
+def _unordered_pairs(n_keypoints: np.ndarray, k_max: int) -> np.ndarray:
     """bool [N, K, K]: True at (i, j) with i < j < n_keypoints."""
-    r = np.arange(k_max)
-    n = np.asarray(n_keypoints)[:, None, None]
-    return (r[None, :, None] < r[None, None, :]) & (r[None, None, :] < n)
+    return unordered_pair_mask(valid_keypoints(n_keypoints, k_max))
+
+
+def selection_score(val_f1, val_ap):
+    """The score that picks a run's best epoch (checkpointing, early stopping, the reported
+    best epoch): validation F1 with ties broken by AP, so epochs of F1 = 0 (every pair below
+    the threshold, common early on) still show progress. Floats or tensors."""
+    return val_f1 + 1e-3 * val_ap
 
 
 def precision_recall_f1(pred: np.ndarray, labels: np.ndarray) -> dict[str, float]:
@@ -52,7 +59,7 @@ def link_metrics(
     probs: np.ndarray, adjacency: np.ndarray, n_keypoints: np.ndarray, threshold: float = 0.5
 ) -> dict[str, float]:
     """precision, recall, f1, ap, n_pairs (and tp, fp, fn) over all valid pairs."""
-    m = pair_mask(n_keypoints, probs.shape[-1])
+    m = _unordered_pairs(n_keypoints, probs.shape[-1])
     scores, labels = probs[m], adjacency[m] > 0
     out = precision_recall_f1(scores >= threshold, labels)
     out["ap"] = average_precision(scores, labels)
@@ -87,9 +94,9 @@ def inter_structure_fp_rate(
 
     None for single-object data (every object_id the same); 0.0 when there are no false links.
     """
-    m = pair_mask(n_keypoints, probs.shape[-1])
+    m = _unordered_pairs(n_keypoints, probs.shape[-1])
     oid = np.asarray(object_id)
-    valid = np.arange(oid.shape[1])[None, :] < np.asarray(n_keypoints)[:, None]
+    valid = valid_keypoints(n_keypoints, oid.shape[1])
     if all(len(set(oid[e][valid[e]].tolist())) <= 1 for e in range(len(oid))):
         return None
     false = m & (probs >= threshold) & (adjacency == 0)

@@ -11,6 +11,7 @@ import torch
 from arms.schema import SPLIT_PARTS, Episodes, SchemaError, read_episodes
 from structure_learning.data.corruption import fill_missing
 from structure_learning.features import cached_episode_features, feature_config, fit_ranges
+from structure_learning.pairs import pairs_within, valid_keypoints
 
 #: the command that makes each dataset file, for the missing-file message
 MAKE_COMMAND = {
@@ -62,7 +63,7 @@ class EpisodeTensors:
 def _gaps_filled(keypoints: np.ndarray, n_keypoints: np.ndarray) -> np.ndarray:
     """keypoints [N, T, K, 2] with NaN gaps inside the valid keypoints interpolated in time
     (the array itself where there are none)."""
-    inside = (np.arange(keypoints.shape[2])[None, :] < n_keypoints[:, None])[:, None, :, None]
+    inside = valid_keypoints(n_keypoints, keypoints.shape[2])[:, None, :, None]
     if np.isnan(np.where(inside, keypoints, 0)).any():
         return fill_missing(keypoints, n_keypoints)
     return keypoints
@@ -85,7 +86,7 @@ def episode_tensors(episodes: Episodes, features=None, path=None) -> EpisodeTens
         xy=torch.from_numpy(feats["xy"]),
         jerk=torch.from_numpy(feats["jerk"]),
         psd=torch.from_numpy(feats["psd"]),
-        valid=torch.from_numpy(np.arange(k)[None, :] < n_kp[:, None]),
+        valid=torch.from_numpy(valid_keypoints(n_kp, k)),
         adjacency=torch.from_numpy(np.asarray(episodes["adjacency"], dtype=np.uint8)),
         n_keypoints=torch.from_numpy(n_kp),
         keypoints=torch.from_numpy(
@@ -153,6 +154,6 @@ def pair_triples(n_keypoints: torch.Tensor, episodes: np.ndarray) -> torch.Tenso
     i, j = torch.triu_indices(k, k, offset=1)  # all pairs of K_max slots, i < j
     ep = torch.as_tensor(episodes, dtype=torch.int64)
     n = n_keypoints[ep]  # [E]
-    keep = j[None, :] < n[:, None]  # [E, P_max]: pairs inside each episode's valid block
+    keep = pairs_within(n, i, j)  # [E, P_max]: pairs inside each episode's valid block
     e_idx, p_idx = keep.nonzero(as_tuple=True)
     return torch.stack([ep[e_idx], i[p_idx], j[p_idx]], dim=1)

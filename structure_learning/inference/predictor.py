@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from structure_learning.inference.readers import InputError
+from structure_learning.pairs import pairs_within, valid_keypoints
 
 #: fewest frames any model accepts (the distance statistics of `rigidity` need a few dozen
 #: frames of motion to separate links from joints)
@@ -272,7 +273,7 @@ class TrainedPredictor(Predictor):
             feats = {k: torch.from_numpy(v).to(self.device) for k, v in feats.items()}
         # raw positions [R, K, T, D] for models that read geometry (NaN in padding)
         feats["keypoints"] = torch.from_numpy(kp.swapaxes(1, 2).astype(np.float32)).to(self.device)
-        valid = torch.from_numpy(np.arange(k_max)[None] < n_kp[:, None]).to(self.device)
+        valid = torch.from_numpy(valid_keypoints(n_kp, k_max)).to(self.device)
         with torch.inference_mode():
             if self.level == "object":
                 return self._object_probs(feats, valid)
@@ -300,7 +301,7 @@ class TrainedPredictor(Predictor):
         step = max(1, self.batch_pairs // max(1, len(iu)))
         for a in range(0, rows, step):
             b = min(rows, a + step)
-            keep = (iu[None] < n_kp[a:b, None]) & (ju[None] < n_kp[a:b, None])
+            keep = pairs_within(n_kp[a:b], iu, ju)
             r_idx, p_idx = np.nonzero(keep)  # row in the chunk, pair index
             r = torch.from_numpy(r_idx).to(self.device)
             i = torch.from_numpy(iu[p_idx]).to(self.device)

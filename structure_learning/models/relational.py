@@ -32,6 +32,7 @@ import torch
 from torch import nn
 
 from structure_learning.models.candidates import candidate_pairs
+from structure_learning.pairs import ordered_pair_mask
 from structure_learning.views import rectify_plane
 
 EPS = 1e-6
@@ -154,8 +155,7 @@ def pair_geometry(
     nearest = has = None
     if distance_scale in ("local", "pair"):
         big = torch.finfo(full_d.dtype).max
-        k_eye = torch.eye(k, dtype=torch.bool, device=full_d.device)
-        valid = mask[:, :, None] & mask[:, None, :] & ~k_eye
+        valid = ordered_pair_mask(mask)
         nearest = torch.where(valid, full_d, torch.full_like(full_d, big)).amin(-1)  # [B, K]
         has = valid.any(-1)
     unit = unit_log_distance(mean_d, distance_scale, nearest, has, iu, ju)
@@ -339,9 +339,9 @@ class MessageLayer(nn.Module):
         self.edge = _mlp(3 * hidden, hidden, hidden, dropout)
         self.norm = nn.LayerNorm(hidden)
 
-    def forward(self, e: torch.Tensor, pair_mask: torch.Tensor) -> torch.Tensor:
-        # e: [B, K, K, H]; pair_mask: [B, K, K] (valid i != j)
-        m = pair_mask[..., None].float()
+    def forward(self, e: torch.Tensor, ordered: torch.Tensor) -> torch.Tensor:
+        # e: [B, K, K, H]; ordered: [B, K, K] (valid i != j, structure_learning.pairs)
+        m = ordered[..., None].float()
         if self.aggregation == "gated":
             gate = torch.sigmoid(self.select(e)) * m
             mean = (gate * self.value(e)).sum(2) / SUM_SCALE
@@ -395,11 +395,11 @@ class TriangleLayer(nn.Module):
         self.edge = _mlp(2 * hidden, hidden, hidden, dropout)
         self.norm = nn.LayerNorm(hidden)
 
-    def forward(self, e: torch.Tensor, pair_mask: torch.Tensor, excess: torch.Tensor, near=None):
-        # e: [B, K, K, H]; pair_mask: [B, K, K]; excess: [B, K, K, K] indexed (i, j, k);
+    def forward(self, e: torch.Tensor, ordered: torch.Tensor, excess: torch.Tensor, near=None):
+        # e: [B, K, K, H]; ordered: [B, K, K]; excess: [B, K, K, K] indexed (i, j, k);
         # near: None (every third keypoint) or (index, excess, valid), each [B, K, K, M]: the M
         # third keypoints of each pair with the smallest excess (see `nearest_thirds`)
-        m = pair_mask.float()
+        m = ordered.float()
         a = self.proj(e) * m[..., None]  # [B, K, K, H]
         if near is not None:
             return self._sparse(e, a, *near)
@@ -449,12 +449,12 @@ class TriangleLayer(nn.Module):
         return self.norm(e + self.edge(torch.cat([e, t], -1)))
 
 
-def nearest_thirds(excess: torch.Tensor, pair_mask: torch.Tensor, m: int):
+def nearest_thirds(excess: torch.Tensor, ordered: torch.Tensor, m: int):
     """For every pair (i, j), the `m` third keypoints k with the smallest geometric excess (the
     ones nearest to lying between i and j): (index, excess clamped at 10, valid), each
     [B, K, K, m]. `excess` is unclamped, so exact ties (which would make the choice depend on
     the keypoint order) do not happen in practice."""
-    w = pair_mask[:, :, None, :] & pair_mask.transpose(1, 2)[:, None, :, :]  # ik and kj valid
+    w = ordered[:, :, None, :] & ordered.transpose(1, 2)[:, None, :, :]  # ik and kj valid
     big = torch.finfo(excess.dtype).max
     ranked = torch.where(w, excess, torch.full_like(excess, big))
     value, index = torch.topk(ranked, m, dim=-1, largest=False)
@@ -462,13 +462,13 @@ def nearest_thirds(excess: torch.Tensor, pair_mask: torch.Tensor, m: int):
     return index, torch.where(value < big, value.clamp(max=10.0), torch.zeros_like(value)), valid
 
 
-def nearest_partners(distance: torch.Tensor, pair_mask: torch.Tensor, m: int) -> torch.Tensor:
+def nearest_partners(distance: torch.Tensor, ordered: torch.Tensor, m: int) -> torch.Tensor:
     """[B, K, K] bool: j is among the `m` keypoints nearest to i (mean distance), i != j."""
     big = torch.finfo(distance.dtype).max
-    ranked = torch.where(pair_mask, distance, torch.full_like(distance, big))
+    ranked = torch.where(ordered, distance, torch.full_like(distance, big))
     value, index = torch.topk(ranked, m, dim=-1, largest=False)
-    near = torch.zeros_like(pair_mask).scatter_(-1, index, value < big)
-    return near & pair_mask
+    near = torch.zeros_like(ordered).scatter_(-1, index, value < big)
+    return near & ordered
 
 
 def triangle_excess(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -647,8 +647,7 @@ class Relational(nn.Module):
     def dense_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """Every pair at once, as trained: [B, K, K, H] edges, [B, K, K, K] triangles."""
         k = keypoints.shape[1]
-        eye = torch.eye(k, dtype=torch.bool, device=mask.device)
-        pair_mask = mask[:, :, None] & mask[:, None, :] & ~eye
+        ordered = ordered_pair_mask(mask)
         evidence, distance = pair_geometry(
             keypoints,
             mask,
@@ -660,11 +659,11 @@ class Relational(nn.Module):
         e = self.embed(evidence / FEATURE_SCALE)
         excess = excess_of(distance, clamp=False)
         m = self.config.triangle_neighbours
-        near = nearest_thirds(excess, pair_mask, m) if 0 < m < k - 2 else None
+        near = nearest_thirds(excess, ordered, m) if 0 < m < k - 2 else None
         excess = excess.clamp(max=10.0).to(e.dtype)
         m = self.config.node_neighbours
-        gather = nearest_partners(distance, pair_mask, m) if 0 < m < k - 1 else pair_mask
+        gather = nearest_partners(distance, ordered, m) if 0 < m < k - 1 else ordered
         for layer, triangle in zip(self.layers, self.triangles):
-            e = triangle(layer(e, gather), pair_mask, excess, near)
+            e = triangle(layer(e, gather), ordered, excess, near)
         logits = self.out(e).squeeze(-1)
         return 0.5 * (logits + logits.transpose(1, 2))

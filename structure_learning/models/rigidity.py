@@ -27,6 +27,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
+from structure_learning.pairs import pairs_within
+
 #: cv below which a pair counts as linked when no threshold was fitted: a rigid link keeps
 #: cv ~ 0 up to tracking noise, a pair across a joint that turns by tens of degrees far more.
 DEFAULT_CV_THRESHOLD = 0.02
@@ -220,8 +222,7 @@ def link_f1(cv: np.ndarray, adjacency: np.ndarray, n_keypoints, threshold: float
     """
     k_max = cv.shape[-1]
     iu, ju = np.triu_indices(k_max, 1)
-    n_kp = np.asarray(n_keypoints)[:, None]
-    valid = (iu[None] < n_kp) & (ju[None] < n_kp)
+    valid = pairs_within(n_keypoints, iu, ju)
     if tree:
         pred = np.stack([spanning_tree_adjacency(c, threshold) for c in cv])
     else:

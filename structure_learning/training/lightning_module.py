@@ -31,8 +31,10 @@ from torchmetrics.classification import (
     BinaryRecall,
 )
 
+from structure_learning.metrics import selection_score
 from structure_learning.models import MODEL_INPUTS, MODEL_LEVEL, build_model
 from structure_learning.models import output_bias as output_bias_of
+from structure_learning.pairs import ordered_pair_mask, unordered_pair_mask, valid_keypoints
 from structure_learning.training.runs import checkpoint_block
 
 
@@ -46,13 +48,6 @@ def _metrics(prefix: str, threshold: float) -> MetricCollection:
         },
         prefix=prefix,
     )
-
-
-def upper_valid_mask(mask: torch.Tensor) -> torch.Tensor:
-    """mask [B, K] bool (real keypoints) -> [B, K, K] bool, True at valid (i, j) with i < j."""
-    k = mask.shape[1]
-    upper = torch.ones(k, k, dtype=torch.bool, device=mask.device).triu(1)
-    return mask[:, :, None] & mask[:, None, :] & upper
 
 
 class StructureModule(L.LightningModule):
@@ -92,7 +87,7 @@ class StructureModule(L.LightningModule):
         logits = self(batch)
         if self.level == "pair":
             return logits, batch["label"], logits
-        m = upper_valid_mask(batch["mask"])
+        m = unordered_pair_mask(batch["mask"])
         return logits[m], batch["adjacency"][m], logits
 
     def _loss(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
@@ -114,9 +109,8 @@ class StructureModule(L.LightningModule):
     def on_validation_epoch_end(self):
         values = self.val_metrics.compute()
         self.val_metrics.reset()
-        # F1 with ties broken by AP: checkpointing and early stopping watch this, so epochs
-        # of F1 = 0 (all pairs below the threshold, common early on) still show progress
-        values["val_f1_ap"] = values["val_f1"] + 1e-3 * values["val_ap"]
+        # checkpointing and early stopping watch this (metrics.selection_score)
+        values["val_f1_ap"] = selection_score(values["val_f1"], values["val_ap"])
         self.log_dict(values)
         if not self.trainer.sanity_checking:
             row = {"epoch": int(self.current_epoch)}
@@ -159,9 +153,7 @@ class StructureModule(L.LightningModule):
             else:
                 k = p.shape[-1]
                 probs[rows, :k, :k] = p
-        r = np.arange(k_max)
-        n = np.asarray(n_keypoints)[:, None, None]
-        valid = (r[None, :, None] < n) & (r[None, None, :] < n) & (r[:, None] != r[None, :])
+        valid = ordered_pair_mask(valid_keypoints(n_keypoints, k_max))
         return np.where(valid, probs, 0.0).astype(np.float32)
 
     # -- optimiser ---------------------------------------------------------------------------

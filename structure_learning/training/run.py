@@ -304,8 +304,10 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     test_eps = dm.parts["test"]
     n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)
     probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
-    # the epoch checkpointing picked: best val F1, ties to the better AP, then the earlier
-    best_row = max(module.history, key=lambda r: r["val_f1"] + 1e-3 * r["val_ap"], default=None)
+    # the epoch checkpointing picked: best selection score, ties to the earlier
+    best_row = max(
+        module.history, key=lambda r: M.selection_score(r["val_f1"], r["val_ap"]), default=None
+    )
     training = {
         "history": module.history,
         "best_val_f1": best_row["val_f1"] if best_row else None,
