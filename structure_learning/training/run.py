@@ -3,7 +3,9 @@
 Builds the DataModule the model's level needs, the plain model by name, the LightningModule,
 callbacks, loggers and trainer from the config; fits (resuming from the run directory's
 last checkpoint with `resume=true`); tests once with the best checkpoint; writes
-`metrics.json`, `predictions.h5` and `config.yaml` into `paths.output_dir`.
+`metrics.json`, `predictions.h5` and `config.yaml` into `paths.output_dir` (the format:
+`structure_learning.training.runs`). Every kind of run (trained, `checkpoint=` evaluated,
+physics baseline) ends in the same scoring tail, `finish_run`.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import logging
 import sys
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import lightning as L
@@ -301,9 +304,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         )
 
     # -- predictions and metrics over every valid test pair, from the best checkpoint ------
-    test_eps = dm.parts["test"]
-    n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)
-    probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
+    run = tested_run(dm, module, start)
     # the epoch checkpointing picked: best selection score, ties to the earlier
     best_row = max(
         module.history, key=lambda r: M.selection_score(r["val_f1"], r["val_ap"]), default=None
@@ -315,18 +316,11 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         "best_checkpoint": best or None,
         "epochs": int(trainer.current_epoch),
     }
-    metrics = evaluate_and_write(
-        cfg,
-        dm.path,
-        dm.split,
-        dm.episodes,
-        dm.parts,
-        probs,
-        training,
-        start,
-        write=trainer.is_global_zero,  # under DDP every rank tested everything; one writes
-    )
-    objects = {"cfg": cfg, "datamodule": dm, "module": module, "trainer": trainer, "probs": probs}
+    # under DDP every rank tested everything; one writes
+    metrics = finish_run(cfg, run, training, write=trainer.is_global_zero)
+    objects = {
+        "cfg": cfg, "datamodule": dm, "module": module, "trainer": trainer, "probs": run.probs
+    }  # fmt: skip
     return metrics, objects
 
 
@@ -370,19 +364,15 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
         ) from None
     trainer = build_trainer(cfg, [], logger=False, enable_checkpointing=False)
     trainer.test(module, datamodule=dm, verbose=False)
-    test_eps = dm.parts["test"]
-    n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)
-    probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
+    run = tested_run(dm, module, start)
     training = {
         "history": list(ckpt.get("history", [])),
         "best_val_f1": None,
         "evaluated_checkpoint": str(path),
         "epochs": 0,
     }
-    metrics = evaluate_and_write(
-        cfg, dm.path, dm.split, dm.episodes, dm.parts, probs, training, start
-    )
-    return metrics, {"cfg": cfg, "datamodule": dm, "module": module, "probs": probs}
+    metrics = finish_run(cfg, run, training)
+    return metrics, {"cfg": cfg, "datamodule": dm, "module": module, "probs": run.probs}
 
 
 def _check_checkpoint(path: Path, hint: str = "") -> dict:
@@ -398,95 +388,127 @@ def _n_objects(object_id: np.ndarray, n_keypoints: np.ndarray) -> np.ndarray:
     return np.array([len(set(o[:n].tolist())) for o, n in zip(object_id, n_keypoints)])
 
 
-def evaluate_and_write(
-    cfg: DictConfig,
-    path: Path,
-    split: str,
-    episodes,
-    parts: dict[str, np.ndarray],
-    probs: np.ndarray,
-    training: dict,
-    start: float,
-    write: bool = True,
-) -> dict:
-    """Test metrics of `probs` [N_test, K, K] over every valid pair of the test part; writes
-    `metrics.json` and `predictions.h5` into `paths.output_dir` (when `write`)."""
-    out_dir = Path(cfg.paths.output_dir)
-    m = cfg.model
-    test_eps = parts["test"]
-    arrays = episodes.arrays
-    n_kp = arrays["n_keypoints"][test_eps].astype(np.int64)
-    adjacency = arrays["adjacency"][test_eps]
-    object_id = arrays["object_id"][test_eps]
-    mean_len = M.link_mean_length(arrays["link_length"][test_eps])
-    threshold = float(m.get("threshold", 0.5))
+@dataclass
+class TestedRun:
+    """What a run scored: probabilities `probs` [N_test, K, K] of the test part of `split` of
+    the dataset file `path` (its `episodes`, split into `parts`), and how long it has taken."""
+
+    path: Path
+    split: str
+    episodes: object  # arms.schema.Episodes
+    parts: dict[str, np.ndarray]
+    probs: np.ndarray
+    start: float
+
+    def test(self, name: str) -> np.ndarray:
+        """Dataset array `name` of the test episodes."""
+        return self.episodes.arrays[name][self.parts["test"]]
+
+    @property
+    def n_keypoints(self) -> np.ndarray:
+        return self.test("n_keypoints").astype(np.int64)
+
+
+def tested_run(dm, module: StructureModule, start: float) -> TestedRun:
+    """The test predictions the LightningModule collected, over the DataModule's test part."""
+    test_eps = dm.parts["test"]
+    n_kp = dm.episodes.arrays["n_keypoints"][test_eps].astype(np.int64)
+    probs = module.test_probabilities(test_eps, dm.k_max, n_kp)
+    return TestedRun(dm.path, dm.split, dm.episodes, dm.parts, probs, start)
+
+
+def scores(run: TestedRun, threshold: float, miss_rate_bins: int) -> dict:
+    """The test metrics of metrics.json over every valid pair of the test part."""
+    probs, n_kp = run.probs, run.n_keypoints
+    adjacency, object_id = run.test("adjacency"), run.test("object_id")
     test = M.link_metrics(probs, adjacency, n_kp, threshold)
     test["inter_structure_fp_rate"] = M.inter_structure_fp_rate(
         probs, adjacency, n_kp, object_id, threshold
     )
-    metrics = {
-        "model": str(m.name),
-        "data": str(cfg.data.name),
-        "kinematics": str(cfg.kinematics.name),
-        "seed": int(cfg.seed),
-        "config_id": config_id(cfg),
-        "trainer": _trainer_choice(cfg),
-        "corrupt": corruption(_container(cfg.get("corrupt"))).describe(),
+
+    def f1_by(groups) -> dict:
+        return M.per_family_f1(probs, adjacency, n_kp, groups, threshold)
+
+    mean_len = M.link_mean_length(run.test("link_length"))
+    return {
         "test": {
             k: test[k]
             for k in ("precision", "recall", "f1", "ap", "inter_structure_fp_rate", "n_pairs")
         },
         "test_counts": {k: test[k] for k in ("tp", "fp", "fn")},
-        "per_family_f1": M.per_family_f1(
-            probs, adjacency, n_kp, arrays["structure"][test_eps], threshold
-        ),
-        "per_substructure_f1": M.per_family_f1(
-            probs, adjacency, n_kp, arrays["substructure"][test_eps], threshold
-        ),
+        "per_family_f1": f1_by(run.test("structure")),
+        "per_substructure_f1": f1_by(run.test("substructure")),
         # keyed by the count as text (JSON keys): F1 against the size of the scene
-        "per_n_keypoints_f1": M.per_family_f1(probs, adjacency, n_kp, n_kp.astype(str), threshold),
-        "per_n_objects_f1": M.per_family_f1(
-            probs, adjacency, n_kp, _n_objects(object_id, n_kp).astype(str), threshold
-        ),
+        "per_n_keypoints_f1": f1_by(n_kp.astype(str)),
+        "per_n_objects_f1": f1_by(_n_objects(object_id, n_kp).astype(str)),
         "miss_rate_by_length": M.miss_rate_by_length(
-            probs, arrays["links"][test_eps], mean_len, int(cfg.get("miss_rate_bins", 5)), threshold
+            probs, run.test("links"), mean_len, miss_rate_bins, threshold
         ),
-        "pair_counts": pair_counts(arrays["n_keypoints"], parts),
+    }
+
+
+def _identity(cfg: DictConfig) -> dict:
+    m = cfg.model
+    return {
+        "model": str(m.name),
+        "data": str(cfg.data.name),
+        "kinematics": str(cfg.kinematics.name),
+        "seed": int(cfg.seed),
+    }
+
+
+def run_metrics(cfg: DictConfig, run: TestedRun, training: dict) -> dict:
+    """metrics.json of a run (docs/CONTRACTS.md): who it is, its test scores, `training`."""
+    threshold = float(cfg.model.get("threshold", 0.5))
+    parts = run.parts
+    return {
+        **_identity(cfg),
+        "config_id": config_id(cfg),
+        "trainer": _trainer_choice(cfg),
+        "corrupt": corruption(_container(cfg.get("corrupt"))).describe(),
+        **scores(run, threshold, int(cfg.get("miss_rate_bins", 5))),
+        "pair_counts": pair_counts(run.episodes.arrays["n_keypoints"], parts),
         "episode_counts": {p: int(len(parts[p])) for p in ("train", "val", "test")},
         **training,
-        "dataset": str(path),
-        "run_time_s": time.perf_counter() - start,
+        "dataset": str(run.path),
+        "run_time_s": time.perf_counter() - run.start,
         "versions": versions(),
     }
+
+
+def prediction_arrays(run: TestedRun) -> dict[str, np.ndarray]:
+    """predictions.h5 of a run: one row per test episode (runs.PREDICTION_ARRAYS)."""
+    return {
+        "probs": run.probs,
+        "adjacency": run.test("adjacency").astype(np.uint8),
+        "n_keypoints": run.n_keypoints.astype(np.int16),
+        "object_id": run.test("object_id").astype(np.int16),
+        "links": run.test("links").astype(np.int16),
+        "link_mean_length": M.link_mean_length(run.test("link_length")),
+        "structure": run.test("structure"),
+        "substructure": run.test("substructure"),
+        "episode": run.parts["test"].astype(np.int64),
+        "keypoints": run.test("keypoints").astype(np.float32),
+    }
+
+
+def finish_run(cfg: DictConfig, run: TestedRun, training: dict, write: bool = True) -> dict:
+    """The scoring tail of every run (trained, evaluated checkpoint, physics): metrics.json and
+    predictions.h5 into `paths.output_dir` (when `write`), one line on stdout; the metrics."""
+    metrics = run_metrics(cfg, run, training)
     if not write:
         return metrics
+    out_dir = Path(cfg.paths.output_dir)
     write_metrics(out_dir / METRICS, metrics)
-    write_predictions(
-        out_dir / PREDICTIONS,
-        {
-            "probs": probs,
-            "adjacency": adjacency.astype(np.uint8),
-            "n_keypoints": n_kp.astype(np.int16),
-            "object_id": object_id.astype(np.int16),
-            "links": arrays["links"][test_eps].astype(np.int16),
-            "link_mean_length": mean_len,
-            "structure": arrays["structure"][test_eps],
-            "substructure": arrays["substructure"][test_eps],
-            "episode": test_eps.astype(np.int64),
-            "keypoints": arrays["keypoints"][test_eps].astype(np.float32),
-        },
-        {
-            "model": str(m.name),
-            "data": str(cfg.data.name),
-            "kinematics": str(cfg.kinematics.name),
-            "seed": int(cfg.seed),
-            "dataset": str(path),
-            "threshold": threshold,
-        },
-    )
+    attrs = {
+        **_identity(cfg),
+        "dataset": str(run.path),
+        "threshold": float(cfg.model.get("threshold", 0.5)),
+    }
+    write_predictions(out_dir / PREDICTIONS, prediction_arrays(run), attrs)
     t = metrics["test"]
     print(
-        f"test {m.name} on {path.name}/{split}: f1 {t['f1']:.4f} precision "
+        f"test {cfg.model.name} on {run.path.name}/{run.split}: f1 {t['f1']:.4f} precision "
         f"{t['precision']:.4f} recall {t['recall']:.4f} ap {t['ap']:.4f} "
         f"({t['n_pairs']} pairs) -> {out_dir / METRICS}",
         flush=True,
@@ -540,7 +562,7 @@ def fit_physics(cfg: DictConfig) -> tuple[dict, dict]:
         flush=True,
     )
     training = {"history": [], "best_val_f1": None, "cv_threshold": cv_threshold, "epochs": 0}
-    metrics = evaluate_and_write(cfg, path, split, episodes, parts, probs, training, start)
+    metrics = finish_run(cfg, TestedRun(path, split, episodes, parts, probs, start), training)
     return metrics, {"cfg": cfg, "probs": probs}
 
 
