@@ -2,7 +2,7 @@
 
     python bench/chains.py [MODEL_FILE ...]     # default: the shipped relational.pt
 
-The chains are those of `tests/predict/conftest.py::chain` (numpy forward kinematics, joints
+The chains are those of the test suite, `structure_learning.data.synthetic.planar_chain` (numpy forward kinematics, joints
 turning by tens of degrees, a drifting base): 20 single chains (3 and 5 links, seeds 0-9) and
 10 scenes of two chains side by side (a 3-link chain at the origin, a 4-link one 6 units away,
 seeds s and s + 20), none of them from the generator the models were trained on. Prints, per
@@ -14,18 +14,13 @@ shipped seed was chosen among the seeds of its recipe (docs/models.md).
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "predict"))  # the test suite's own chains
-
-from conftest import chain, chain_adjacency  # noqa: E402
-
-from structure_learning import infer_structure  # noqa: E402
-from structure_learning.inference.packaged import pretrained_files  # noqa: E402
+from structure_learning import infer_structure
+from structure_learning.data.synthetic import chain_adjacency
+from structure_learning.data.synthetic import planar_chain as chain
+from structure_learning.inference.packaged import pretrained_files
 
 
 def wrong_pairs(file: str) -> tuple[list[tuple[int, int, int]], int]:

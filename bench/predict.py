@@ -24,6 +24,7 @@ import time
 import numpy as np
 import torch
 
+from structure_learning.data.synthetic import side_by_side_chains
 from structure_learning.inference.packaged import PackagedModel
 from structure_learning.inference.predictor import predictor_from_packaged
 from structure_learning.models import build_model
@@ -33,12 +34,7 @@ MODELS = ("transformer", "lstm_freq_jerk", "lstm_context")
 
 def random_chain(k: int, t: int, seed: int = 0) -> np.ndarray:
     """A planar chain of k keypoints moving for t frames: [T, K, 2]."""
-    rng = np.random.default_rng(seed)
-    time_ = np.linspace(0, 1, t)[:, None]
-    rel = 0.8 * np.sin(2 * np.pi * rng.integers(1, 4, k - 1) * time_ + rng.uniform(0, 6, k - 1))
-    angles = np.cumsum(rel, axis=1)
-    steps = np.stack([np.cos(angles), np.sin(angles)], -1) * rng.uniform(0.5, 1, k - 1)[:, None]
-    return np.concatenate([np.zeros((t, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
+    return side_by_side_chains(k, t, seed=seed, link_length=(0.5, 1))
 
 
 def predictor(name: str, k: int, device: str):

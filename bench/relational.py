@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from structure_learning.data.synthetic import side_by_side_chains
 from structure_learning.models.relational import Relational, RelationalConfig
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "model" / "relational.yaml"
@@ -34,28 +35,9 @@ CONF = Path(__file__).resolve().parents[1] / "conf" / "model" / "relational.yaml
 
 def scene(k: int, t: int, seed: int = 0, per_chain: int = 11) -> torch.Tensor:
     """[1, K, T, 2]: chains of up to `per_chain` keypoints (links 0.25 long), 3 units apart,
-    in order (chain by chain, base first; `scene_adjacency` holds their links)."""
-    rng = np.random.default_rng(seed)
-    time_ = np.linspace(0, 1, t)[:, None]
-    arms = []
-    for a in range(int(np.ceil(k / per_chain))):
-        n = min(per_chain, k - per_chain * a)
-        rel = 0.8 * np.sin(2 * np.pi * rng.integers(1, 4, n - 1) * time_ + rng.uniform(0, 6, n - 1))
-        ang = np.cumsum(rel, axis=1)
-        steps = np.stack([np.cos(ang), np.sin(ang)], -1) * 0.25
-        pos = np.concatenate([np.zeros((t, 1, 2)), np.cumsum(steps, 1)], 1) + [3.0 * a, 0.0]
-        arms.append(pos)
-    x = np.concatenate(arms, 1)  # [T, K, 2]
+    in order (`structure_learning.data.synthetic.side_by_side_chains`)."""
+    x = side_by_side_chains(k, t, seed=seed, per_chain=per_chain)  # [T, K, 2]
     return torch.tensor(x, dtype=torch.float32).permute(1, 0, 2)[None]
-
-
-def scene_adjacency(k: int, per_chain: int = 11) -> np.ndarray:
-    """[K, K] uint8: the links of `scene(k, t, per_chain=per_chain)`."""
-    a = np.zeros((k, k), np.uint8)
-    i = np.arange(k - 1)
-    i = i[(i + 1) % per_chain != 0]  # the last keypoint of a chain has no next one
-    a[i, i + 1] = a[i + 1, i] = 1
-    return a
 
 
 def seconds(net: Relational, x: torch.Tensor, repeats: int) -> float:

@@ -34,19 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-PER_CHAIN = 10
-
-
-def crowded_scene(k: int, t: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """(keypoints [T, K, 2], adjacency [K, K]) of K / 10 chains side by side, order shuffled."""
-    sys.path.insert(0, str(HERE))
-    from relational import scene, scene_adjacency
-
-    x = scene(k, t, seed=seed, per_chain=PER_CHAIN)[0].permute(1, 0, 2).numpy()
-    a = scene_adjacency(k, PER_CHAIN)
-    order = np.random.default_rng(seed).permutation(k)
-    return x[:, order].astype(np.float64), a[np.ix_(order, order)]
+from structure_learning.data.synthetic import crowded_scene  # chains of 10 keypoints
 
 
 def all_pairs_floor(x: np.ndarray, block: int = 64) -> np.ndarray:

@@ -158,3 +158,76 @@ def write_synthetic_datasets(data_dir, n_per_family: int = 8, t: int = 50, seed:
         eps = synthetic_episodes(n_per_family, t, seed, dynamic, objects)
         out[name] = write_episodes(data_dir / f"{name}.h5", eps, overwrite=True)
     return out
+
+
+# -- single keypoint arrays with known links, for tests and benchmarks -------------------------
+
+
+def planar_chain(n_links: int = 3, t: int = 120, seed: int = 0, base=(0.0, 0.0)) -> np.ndarray:
+    """A planar serial chain whose joints all turn by tens of degrees, on a drifting base (so
+    no keypoint stands still): keypoints [T, n_links + 1, 2], linked in index order."""
+    rng = np.random.default_rng(seed)
+    time = np.linspace(0, 1, t)[:, None]
+    lengths = rng.uniform(0.5, 1.0, n_links)
+    freq = rng.integers(1, 4, n_links)
+    phase = rng.uniform(0, 2 * np.pi, n_links)
+    rel = 0.9 * np.sin(2 * np.pi * freq * time + phase) + rng.uniform(-1, 1, n_links)
+    angles = np.cumsum(rel, axis=1)  # [T, n_links], absolute link angles
+    steps = lengths * np.stack([np.cos(angles), np.sin(angles)], -1).transpose(0, 2, 1)
+    pos = np.concatenate([np.zeros((t, 1, 2)), np.cumsum(steps.transpose(0, 2, 1), 1)], 1)
+    drift = 0.3 * np.stack([np.sin(2 * np.pi * time[:, 0]), np.cos(3 * time[:, 0])], -1)
+    return pos + np.asarray(base) + drift[:, None]
+
+
+def chain_adjacency(n_links: int) -> np.ndarray:
+    """[n_links + 1, n_links + 1] uint8: the links of `planar_chain(n_links)`."""
+    a = np.zeros((n_links + 1, n_links + 1), np.uint8)
+    i = np.arange(n_links)
+    a[i, i + 1] = a[i + 1, i] = 1
+    return a
+
+
+def side_by_side_chains(
+    k: int, t: int, seed: int = 0, per_chain: int | None = None, link_length=0.25
+) -> np.ndarray:
+    """K keypoints [T, K, 2] in chains of up to `per_chain` keypoints (all K in one chain by
+    default), 3 units apart along x, in order (chain by chain, base first), their joints turning
+    by sums of sinusoids; `link_length` is one length for every link, or a (low, high) range to
+    draw each link's from. `side_by_side_adjacency` holds their links."""
+    per_chain = per_chain or k
+    rng = np.random.default_rng(seed)
+    time_ = np.linspace(0, 1, t)[:, None]
+    arms = []
+    for a in range(int(np.ceil(k / per_chain))):
+        n = min(per_chain, k - per_chain * a)
+        rel = 0.8 * np.sin(2 * np.pi * rng.integers(1, 4, n - 1) * time_ + rng.uniform(0, 6, n - 1))
+        ang = np.cumsum(rel, axis=1)
+        if isinstance(link_length, (tuple, list)):
+            lengths = rng.uniform(link_length[0], link_length[1], n - 1)[:, None]
+        else:
+            lengths = link_length
+        steps = np.stack([np.cos(ang), np.sin(ang)], -1) * lengths
+        pos = np.concatenate([np.zeros((t, 1, 2)), np.cumsum(steps, 1)], 1) + [3.0 * a, 0.0]
+        arms.append(pos)
+    return np.concatenate(arms, 1)
+
+
+def side_by_side_adjacency(k: int, per_chain: int | None = None) -> np.ndarray:
+    """[K, K] uint8: the links of `side_by_side_chains(k, t, per_chain=per_chain)`."""
+    per_chain = per_chain or k
+    a = np.zeros((k, k), np.uint8)
+    i = np.arange(k - 1)
+    i = i[(i + 1) % per_chain != 0]  # the last keypoint of a chain has no next one
+    a[i, i + 1] = a[i + 1, i] = 1
+    return a
+
+
+def crowded_scene(
+    k: int, t: int, seed: int = 0, per_chain: int = 10
+) -> tuple[np.ndarray, np.ndarray]:
+    """(keypoints [T, K, 2] float64, adjacency [K, K]) of K / per_chain side-by-side chains,
+    keypoint order shuffled."""
+    x = side_by_side_chains(k, t, seed=seed, per_chain=per_chain).astype(np.float32)
+    a = side_by_side_adjacency(k, per_chain)
+    order = np.random.default_rng(seed).permutation(k)
+    return x[:, order].astype(np.float64), a[np.ix_(order, order)]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from arms_helpers import make
+from helpers.arms import make
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ import math
 import h5py
 import numpy as np
 import pytest
-from arms_helpers import make
+from helpers.arms import make
 
 from arms.camera import CameraView, project
 from arms.dataset import regenerate

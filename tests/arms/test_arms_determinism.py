@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arms_helpers import file_hash, make
+from helpers.arms import file_hash, make
 
 from arms.dataset import UserError, merge, regenerate
 from arms.schema import read_episodes

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from arms_helpers import file_hash, make
+from helpers.arms import file_hash, make
 
 from arms.dataset import regenerate
 from arms.families import LINK_TYPES

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from arms_helpers import arms_config, file_hash, make
+from helpers.arms import arms_config, file_hash, make
 
 from arms.build import compile_scene
 from arms.camera import CameraView, project

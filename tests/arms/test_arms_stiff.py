@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from arms_helpers import arms_config, make
+from helpers.arms import arms_config, make
 
 from arms.dataset import content_config
 from arms.episodes import Settings, Task, generate

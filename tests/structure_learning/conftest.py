@@ -6,37 +6,18 @@ from pathlib import Path
 
 import pytest
 import torch
+from helpers.configs import CONF_DIR, SMALL_NETS, compose_train
+from helpers.packaged import make_packaged
 from hydra import compose, initialize_config_dir
 
 from arms.schema import write_episodes
-from structure_learning.data.synthetic import synthetic_episodes, write_synthetic_datasets
+from structure_learning.data.synthetic import (
+    planar_chain,
+    synthetic_episodes,
+    write_synthetic_datasets,
+)
 
 torch.set_num_threads(1)  # the tiny test models run fastest on one thread of a shared machine
-
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
-
-#: tiny networks, so a test run takes a fraction of a second
-SMALL_NETS = {
-    "lstm_baseline": ["model.net.hidden=8", "model.net.layers=1", "model.net.dense=8"],
-    "lstm_jerk": ["model.net.hidden=8", "model.net.layers=1", "model.net.dense=8"],
-    "lstm_freq_jerk": ["model.net.hidden=8", "model.net.layers=1", "model.net.dense=8"],
-    "lstm_context": [
-        "model.net.hidden=8",
-        "model.net.layers=1",
-        "model.net.dense=8",
-        "model.net.context_hidden=4",
-        "model.net.context_dense=8",
-    ],
-    "transformer": [
-        "model.net.hidden=8",
-        "model.net.d_model=16",
-        "model.net.feedforward=16",
-        "model.net.head_dim=8",
-        "model.net.heads=2",
-    ],
-    "relational": ["model.net.hidden=8", "model.net.message_layers=1"],
-}
-MODEL_NAMES = tuple(SMALL_NETS)
 
 
 @pytest.fixture(scope="session")
@@ -54,22 +35,6 @@ def tiny_dir(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("sl_tiny")
     write_episodes(d / "fixed.h5", synthetic_episodes(2, 32, seed=0, forks=False))
     return d
-
-
-def compose_train(overrides: list[str], data_dir: Path, out_dir: Path):
-    """The real train config, composed with `overrides`, on CPU, writing into `out_dir`."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(
-            "train",
-            overrides=[
-                f"paths.data_dir={data_dir}",
-                f"paths.output_dir={out_dir}",
-                "features.nperseg=16",
-                "loader.num_workers=0",
-                "trainer.accelerator=cpu",
-                *overrides,
-            ],
-        )
 
 
 @pytest.fixture
@@ -96,3 +61,13 @@ def spatial_dir(tmp_path_factory) -> Path:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         generate_dataset(compose("arms", overrides=overrides), quiet=True)
     return d
+
+
+@pytest.fixture
+def chain3():
+    return planar_chain(3)
+
+
+@pytest.fixture
+def tiny_packaged(tmp_path):
+    return make_packaged(tmp_path / "tiny_transformer.pt")

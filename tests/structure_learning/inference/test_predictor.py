@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from conftest import chain
 
+from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.predictor import (
     MIN_FRAMES,
     load_predictor,

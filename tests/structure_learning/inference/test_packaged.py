@@ -4,8 +4,9 @@ import json
 
 import numpy as np
 import pytest
-from conftest import TINY, chain, make_packaged
+from helpers.packaged import TINY, make_packaged
 
+from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.packaged import export_run, load_packaged, sha256_file
 from structure_learning.inference.predictor import load_predictor
 from structure_learning.inference.readers import InputError

@@ -1,17 +1,12 @@
 """The edge-list (sparse) inference path of `relational`: the same answers as the dense path."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
 
+from structure_learning.data.synthetic import crowded_scene
 from structure_learning.models.candidates import candidate_pairs, nearest_by_mean_distance
 from structure_learning.models.relational import NOT_LINKED, Relational, RelationalConfig
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-from scale import crowded_scene  # noqa: E402
 
 CURRENT = dict(
     distance_scale="pair",

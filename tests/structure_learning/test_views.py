@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 import torch
-from conftest import chain, chain_adjacency
 
 from arms import camera
 from structure_learning import infer_structure, views
+from structure_learning.data.synthetic import chain_adjacency
+from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.readers import read_keypoints
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from report_fakes import fake_predictions, write_run
+from helpers.runs import fake_predictions, write_run
 
 from structure_learning.reporting import report
 from structure_learning.reporting.figures import (

@@ -15,7 +15,7 @@ import numpy.testing._private.utils as numpy_testing_utils
 import pytest
 import torch
 import yaml
-from conftest import SMALL_NETS, compose_train
+from helpers.configs import SMALL_NETS, compose_train
 
 from structure_learning.data import DataError
 from structure_learning.inference.cli import main as cli
@@ -23,7 +23,7 @@ from structure_learning.reporting import robustness as evaluate
 from structure_learning.training.run import train
 from structure_learning.training.runs import load_training_checkpoint
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 MODEL = ["model=lstm_baseline", *SMALL_NETS["lstm_baseline"]]
 
 

@@ -11,7 +11,7 @@ from structure_learning.data.synthetic import write_synthetic_datasets
 from structure_learning.reporting.robustness import main
 from structure_learning.training.run import train
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,10 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import chain, chain_adjacency
 
 from structure_learning import infer_structure
+from structure_learning.data.synthetic import chain_adjacency
+from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.api import StructureResult, StructureWarning
 from structure_learning.inference.readers import InputError
 

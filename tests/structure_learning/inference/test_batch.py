@@ -4,8 +4,9 @@ import json
 
 import numpy as np
 import pytest
-from conftest import chain
-from test_predict_cli import assert_one_line_error, run
+from helpers.cli import assert_one_line_error, run
+
+from structure_learning.data.synthetic import planar_chain as chain
 
 
 @pytest.fixture

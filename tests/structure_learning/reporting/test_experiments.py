@@ -13,7 +13,7 @@ import yaml
 
 from arms.schema import write_episodes
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 EXPERIMENTS = sorted((ROOT / "conf" / "experiment").glob("*.yaml"))
 DATA = {"table_5_1": "seen", "table_5_2": "unseen", "table_5_3": "multi"}
 

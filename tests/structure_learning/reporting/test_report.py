@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from report_fakes import write_run
+from helpers.runs import write_run
 
 from structure_learning.reporting import report
 from structure_learning.reporting.cells import Stat, group_runs

@@ -3,8 +3,8 @@
 import h5py
 import numpy as np
 import pytest
-from conftest import chain
 
+from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.readers import InputError, detect_format, read_keypoints
 
 NAMES = ["base", "elbow", "wrist", "tip"]

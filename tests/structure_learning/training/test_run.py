@@ -16,7 +16,7 @@ from structure_learning.models import MODELS
 from structure_learning.training.run import train
 from structure_learning.training.runs import load_net
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 CONF_DIR = ROOT / "conf"
 MODEL_NAMES = tuple(MODELS)
 

@@ -1,8 +1,9 @@
 """The physics baseline: distance rigidity, its fitted threshold, the spanning-tree variant."""
 
 import numpy as np
-from conftest import chain, chain_adjacency
 
+from structure_learning.data.synthetic import chain_adjacency
+from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.models import rigidity
 
 

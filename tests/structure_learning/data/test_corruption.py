@@ -24,7 +24,7 @@ from structure_learning.data.synthetic import synthetic_episodes, write_syntheti
 from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
 from structure_learning.training.run import train
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
 @pytest.fixture(scope="module")
