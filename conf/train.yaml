@@ -22,7 +22,7 @@ resume: false
 # weights (e.g. under corrupt.noise=0.02, or data.file=scaling.h5 data.split=all)
 checkpoint: null
 
-# data options (structure_learning/corruption.py). `corrupt` changes the keypoints of the listed
+# data options (structure_learning/data/corruption.py, data/augment.py). `corrupt` changes the keypoints of the listed
 # parts once, at load time; `augment` draws fresh noise and missing keypoints for every training
 # batch of the models that read raw keypoints (relational). Keypoints may be 2-D or 3-D (spatial
 # files); noise, rotations and link lengths follow their dimension.

@@ -219,11 +219,8 @@ def _predict_many(args) -> int:
 
 def _predict_one(args) -> int:
     from structure_learning.inference.api import infer_structure
-    from structure_learning.inference.predictor import (
-        load_predictor,
-        plot_structure,
-        prepare_keypoints,
-    )
+    from structure_learning.inference.plot import plot_structure
+    from structure_learning.inference.predictor import load_predictor, prepare_keypoints
     from structure_learning.inference.readers import InputError, read_keypoints
 
     try:

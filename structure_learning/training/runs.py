@@ -42,6 +42,33 @@ CHECKPOINTS = "checkpoints"
 BEST = "best.ckpt"
 LAST = "last.ckpt"
 OVERRIDES = ".hydra/overrides.yaml"
+#: the keys of metrics.json in order; TRAINING_KEYS of the kind of run come after episode_counts
+METRICS_KEYS = (
+    "model",
+    "data",
+    "kinematics",
+    "seed",
+    "config_id",
+    "trainer",
+    "corrupt",
+    "test",
+    "test_counts",
+    "per_family_f1",
+    "per_substructure_f1",
+    "per_n_keypoints_f1",
+    "per_n_objects_f1",
+    "miss_rate_by_length",
+    "pair_counts",
+    "episode_counts",
+    "dataset",
+    "run_time_s",
+    "versions",
+)
+TRAINING_KEYS = {
+    "trained": ("history", "best_val_f1", "best_epoch", "best_checkpoint", "epochs"),
+    "checkpoint": ("history", "best_val_f1", "evaluated_checkpoint", "epochs"),
+    "physics": ("history", "best_val_f1", "cv_threshold", "epochs"),
+}
 #: what a metrics.json must hold to count as a training run (and to be put in a table cell)
 RUN_KEYS = ("model", "data", "kinematics", "seed", "config_id")
 #: the `structure_learning` block every checkpoint of StructureModule carries

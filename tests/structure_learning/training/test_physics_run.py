@@ -54,3 +54,23 @@ def test_physics_run_scores_like_the_baseline(model, data_dir, tmp_path):
     with h5py.File(tmp_path / "predictions.h5") as f:
         assert f["probs"].shape[0] == len(test)
         assert f.attrs["model"] == model
+
+
+def test_a_run_directory_holds_exactly_what_training_runs_names(data_dir, tmp_path):
+    from structure_learning.training import runs
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(
+            "train",
+            overrides=[f"paths.data_dir={data_dir}", f"paths.output_dir={tmp_path}",
+                       "model=rigidity", "data=unseen", "features.nperseg=16"],
+        )  # fmt: skip
+    train(cfg)
+    metrics = json.loads((tmp_path / runs.METRICS).read_text())
+    keys = list(runs.METRICS_KEYS)
+    at = keys.index("episode_counts") + 1
+    assert list(metrics) == keys[:at] + list(runs.TRAINING_KEYS["physics"]) + keys[at:]
+    assert all(k in metrics for k in runs.RUN_KEYS) and (tmp_path / runs.CONFIG).is_file()
+    with h5py.File(tmp_path / runs.PREDICTIONS) as f:
+        assert tuple(f) == tuple(sorted(runs.PREDICTION_ARRAYS))  # h5py lists names sorted
+        assert set(f.attrs) == set(runs.PREDICTION_ATTRS)
