@@ -17,170 +17,25 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
-from importlib.resources import files
 from pathlib import Path
 
 from structure_learning.reporting import figures as figs
-from structure_learning.reporting.cells import TEST_METRICS, Cell, Stat, group_runs
+from structure_learning.reporting.cells import Cell, group_runs
+from structure_learning.reporting.tables import (
+    KINEMATICS,
+    TABLES,
+    cell_json,
+    family_md,
+    order,
+    row_labels,
+    shown_path,
+    sort_cells,
+    table_md,
+    thesis_results,
+)
 from structure_learning.training.runs import find_runs
 
 DEFAULT_DIRS = ("multirun", "outputs")
-THESIS_MODELS = ("lstm_baseline", "lstm_jerk", "lstm_freq_jerk", "lstm_context", "transformer")
-KINEMATICS = ("fixed", "dynamic")
-
-
-@dataclass(frozen=True)
-class TableSpec:
-    name: str
-    title: str
-    data: str
-    thesis_key: str | None
-
-
-TABLES = (
-    TableSpec("table_5_1", "Table 5.1: seen topologies", "seen", "table_5_1_seen"),
-    TableSpec("table_5_2", "Table 5.2: unseen topologies", "unseen", "table_5_2_unseen"),
-    TableSpec(
-        "table_5_3",
-        "Table 5.3: two arms per scene (train on 3- and 4-link pairs, test on 5-link pairs)",
-        "multi",
-        "table_5_3_multi_unseen",
-    ),
-)
-
-
-def _shown_path(path: str | Path) -> str:
-    """A run path as the report shows it: relative to the working directory (the repository,
-    where the commands run) when it lies below it, so a report reads the same on any machine."""
-    p = Path(path)
-    try:
-        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except ValueError:
-        return str(p)
-
-
-def thesis_results() -> dict:
-    """The thesis' published numbers (percent), shipped as package data."""
-    return json.loads(files("structure_learning").joinpath("thesis_results.json").read_text())
-
-
-def _order(values: Sequence[str], first: Sequence[str]) -> list[str]:
-    return [v for v in first if v in values] + sorted(v for v in set(values) if v not in first)
-
-
-def sort_cells(cells: Sequence[Cell]) -> list[Cell]:
-    """Thesis order: the five thesis models first, then others by name; fixed before dynamic."""
-    models = _order([c.model for c in cells], THESIS_MODELS)
-    kins = _order([c.kinematics for c in cells], KINEMATICS)
-    return sorted(
-        cells,
-        key=lambda c: (models.index(c.model), kins.index(c.kinematics), c.data, c.config_id),
-    )
-
-
-def pct(stat: Stat | None, digits: int = 2) -> str:
-    """'87.24 ± 1.03' for a fraction's mean ± std in percent; one value alone; '–' for none."""
-    if stat is None or stat.mean is None:
-        return "–"
-    if stat.std is None:
-        return f"{100 * stat.mean:.{digits}f}"
-    return f"{100 * stat.mean:.{digits}f} ± {100 * stat.std:.{digits}f}"
-
-
-def _thesis_f1(thesis: dict, spec: TableSpec, cell: Cell) -> float | None:
-    """The thesis' F1 of this cell's model and kinematics, in percent, if it published one."""
-    table = thesis.get(spec.thesis_key or "", {})
-    value = table.get(cell.model, {})
-    return value.get(cell.kinematics) if isinstance(value, dict) else None
-
-
-def _thesis_fp_rate(thesis: dict, spec: TableSpec, cell: Cell) -> float | None:
-    table = thesis.get(spec.thesis_key or "", {})
-    if cell.model != "transformer":  # the thesis' FP rate belongs to its transformer runs
-        return None
-    return table.get("inter_structure_fp_rate_percent", {}).get(cell.kinematics)
-
-
-def _cell_json(cell: Cell, spec: TableSpec | None, thesis: dict) -> dict:
-    f1 = _thesis_f1(thesis, spec, cell) if spec else None
-    fp = _thesis_fp_rate(thesis, spec, cell) if spec else None
-    return {
-        "model": cell.model,
-        "data": cell.data,
-        "kinematics": cell.kinematics,
-        "config_id": cell.config_id,
-        "trainer": cell.trainer,
-        "n": len(cell.runs),
-        "seeds": cell.seeds,
-        "runs": [_shown_path(r.path) for r in cell.runs],
-        "dropped_repeats": [_shown_path(p) for p in cell.dropped],
-        "test": {m: cell.stat(m).to_json() for m in TEST_METRICS},
-        "per_family_f1": {f: s.to_json() for f, s in cell.per_family_f1().items()},
-        "run_time_s": cell.run_time().to_json(),
-        "thesis_f1": None if f1 is None else f1 / 100,
-        "thesis_inter_structure_fp_rate": None if fp is None else fp / 100,
-    }
-
-
-def _labels(cells: Sequence[Cell]) -> dict[tuple, str]:
-    """Row labels: the model name, with the config id where one model has several configs."""
-    counts: dict[tuple, int] = {}
-    for c in cells:
-        counts[(c.model, c.data, c.kinematics)] = counts.get((c.model, c.data, c.kinematics), 0) + 1
-    return {c.key: c.label(counts[(c.model, c.data, c.kinematics)] > 1) for c in cells}
-
-
-def _table_md(spec: TableSpec | None, cells: Sequence[Cell], thesis: dict) -> list[str]:
-    multi = spec is not None and spec.data == "multi"
-    head = ["Model", "Kinematics"] + ([] if spec else ["Data"])
-    head += ["n", "F1 % (ours)", "F1 % (thesis)", "Δ F1", "Precision %", "Recall %", "AP %"]
-    if multi:
-        head += ["Inter-structure FP % (ours)", "(thesis)"]
-    head += ["Time / run (s)", "Trainer", "Config"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    labels = _labels(cells)
-    for c in sort_cells(cells):
-        f1 = c.stat("f1")
-        ref = _thesis_f1(thesis, spec, c) if spec else None
-        delta = "–" if ref is None or f1.mean is None else f"{100 * f1.mean - ref:+.2f}"
-        row = [labels[c.key], c.kinematics] + ([] if spec else [c.data])
-        row += [
-            str(len(c.runs)),
-            pct(f1),
-            "–" if ref is None else f"{ref:.2f}",
-            delta,
-            pct(c.stat("precision")),
-            pct(c.stat("recall")),
-            pct(c.stat("ap")),
-        ]
-        if multi:
-            fp = _thesis_fp_rate(thesis, spec, c)
-            row += [pct(c.stat("inter_structure_fp_rate")), "–" if fp is None else f"{fp:.1f}"]
-        rt = c.run_time()
-        time_s = "–" if rt.mean is None else f"{rt.mean:.{0 if rt.mean >= 10 else 1}f}"
-        row += [time_s, c.trainer, f"`{c.config_id}`"]
-        lines.append("| " + " | ".join(row) + " |")
-    return lines
-
-
-def _family_md(cells: Sequence[Cell]) -> list[str]:
-    """Per-family F1 (percent, mean ± std over seeds), one row per cell."""
-    fams = sorted({f for c in cells for f in c.per_family_f1()})
-    if not fams:
-        return []
-    labels = _labels(cells)
-    lines = [
-        "| Model | Kinematics | " + " | ".join(fams) + " |",
-        "|" + "---|" * (len(fams) + 2),
-    ]
-    for c in sort_cells(cells):
-        per = c.per_family_f1()
-        lines.append(
-            f"| {labels[c.key]} | {c.kinematics} | "
-            + " | ".join(pct(per.get(f)) for f in fams)
-            + " |"
-        )
-    return lines
 
 
 def _slug(*parts: str) -> str:
@@ -207,8 +62,8 @@ def draw_figures(
             return None
 
     fig_dir.mkdir(parents=True, exist_ok=True)
-    datas = _order([c.data for c in cells], [t.data for t in TABLES])
-    kins = _order([c.kinematics for c in cells], KINEMATICS)
+    datas = order([c.data for c in cells], [t.data for t in TABLES])
+    kins = order([c.kinematics for c in cells], KINEMATICS)
     settings = sorted(
         {(c.data, c.kinematics) for c in cells},
         key=lambda s: (datas.index(s[0]), kins.index(s[1])),
@@ -216,7 +71,7 @@ def draw_figures(
     out: dict[str, dict] = {}
     for data, kin in settings:
         group = sort_cells([c for c in cells if (c.data, c.kinematics) == (data, kin)])
-        labels = _labels(group)
+        labels = row_labels(group)
         name = f"{data} / {kin}"
         made: dict = {}
         curves = [(labels[c.key], *c.val_f1_curve()) for c in group]
@@ -304,9 +159,23 @@ def _is_evaluation(metrics: dict) -> bool:
     return bool(metrics.get("evaluated_checkpoint")) or (bool(parts) and "train" not in parts)
 
 
-def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples: int = 4) -> dict:
-    """Write results.md, results.json and figures/ into `out_dir`; return the JSON document."""
-    out_dir = Path(out_dir)
+@dataclass
+class Gathered:
+    """What a report is made of: the table cells of the runs found, the figures drawn, notes."""
+
+    run_dirs: Sequence[str | Path]
+    out_dir: Path
+    cells: list[Cell]
+    figures: dict[str, dict]
+    skipped: list[str]
+    warnings: list[str]
+    dropped: list[str]
+    thesis: dict
+    generated: str
+
+
+def gather(run_dirs: Sequence[str | Path], out_dir: Path, n_samples: int = 4) -> Gathered:
+    """Find the runs, group them into cells and draw the figures into `out_dir`/figures."""
     runs, skipped = find_runs(run_dirs)
     if not runs:
         where = ", ".join(str(d) for d in run_dirs)
@@ -333,31 +202,64 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples:
         for c in cells
         if len(c.datasets()) > 1
     ] + figure_notes
-    dropped = [_shown_path(p) for c in cells for p in c.dropped]
+    dropped = [shown_path(p) for c in cells for p in c.dropped]
+    generated = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return Gathered(
+        run_dirs, out_dir, cells, figures, skipped, warnings, dropped, thesis, generated
+    )
 
-    doc: dict = {
-        "generated": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "run_dirs": [_shown_path(d) for d in run_dirs],
-        "n_runs": sum(len(c.runs) for c in cells),
+
+def _others(cells: Sequence[Cell]) -> list[Cell]:
+    """The cells of no thesis table."""
+    known = {spec.data for spec in TABLES}
+    return [c for c in cells if c.data not in known]
+
+
+def report_json(g: Gathered) -> dict:
+    """results.json: every table's cells (fractions), the figures' paths, the notes."""
+    tables: dict = {}
+    for spec in TABLES:
+        group = [c for c in g.cells if c.data == spec.data]
+        tables[spec.name] = {
+            "title": spec.title,
+            "data": spec.data,
+            "cells": [cell_json(c, spec, g.thesis) for c in sort_cells(group)],
+        }
+    others = _others(g.cells)
+    if others:
+        tables["other"] = {
+            "title": "Other settings",
+            "data": None,
+            "cells": [cell_json(c, None, g.thesis) for c in sort_cells(others)],
+        }
+    return {
+        "generated": g.generated,
+        "run_dirs": [shown_path(d) for d in g.run_dirs],
+        "n_runs": sum(len(c.runs) for c in g.cells),
         "aggregation": "mean and sample standard deviation (ddof=1) over seeds; std null for n=1",
         "units": "fractions in [0, 1], thesis values included",
-        "skipped": skipped,
-        "warnings": warnings,
-        "dropped_repeats": dropped,
-        "tables": {},
+        "skipped": g.skipped,
+        "warnings": g.warnings,
+        "dropped_repeats": g.dropped,
+        "tables": tables,
         "figures": {
             s: {
-                k: (v.relative_to(out_dir).as_posix() if isinstance(v, Path) else v)
+                k: (v.relative_to(g.out_dir).as_posix() if isinstance(v, Path) else v)
                 for k, v in made.items()
             }
-            for s, made in figures.items()
+            for s, made in g.figures.items()
         },
     }
+
+
+def report_markdown(g: Gathered) -> list[str]:
+    """results.md, line by line: the notes, the tables (percent), the figures."""
+    n_runs = sum(len(c.runs) for c in g.cells)
     md = [
         "# Results: the thesis tables reproduced",
         "",
-        f"Generated {doc['generated']} by `python -m structure_learning.report "
-        f"{' '.join(str(d) for d in run_dirs)} --out {out_dir}` from {doc['n_runs']} runs.",
+        f"Generated {g.generated} by `python -m structure_learning.report "
+        f"{' '.join(str(d) for d in g.run_dirs)} --out {g.out_dir}` from {n_runs} runs.",
         "",
         "Each row is one cell: the runs of one (model, data, kinematics, config_id), which "
         "differ only in their seed. Values are the link-present class at threshold 0.5 on the "
@@ -367,56 +269,49 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples:
         "profile (`quick` is the short CPU demo profile, not the thesis' training).",
         "",
     ]
-    md += [f"- skipped: {note}" for note in skipped]
-    md += [f"- warning: {note}" for note in warnings]
-    if dropped:
-        md.append(f"- {len(dropped)} repeated (cell, seed) runs counted once (newest kept).")
-    if skipped or warnings or dropped:
+    md += [f"- skipped: {note}" for note in g.skipped]
+    md += [f"- warning: {note}" for note in g.warnings]
+    if g.dropped:
+        md.append(f"- {len(g.dropped)} repeated (cell, seed) runs counted once (newest kept).")
+    if g.skipped or g.warnings or g.dropped:
         md.append("")
-
-    known = {spec.data for spec in TABLES}
     missing: list[str] = []
     for spec in TABLES:
-        group = [c for c in cells if c.data == spec.data]
-        doc["tables"][spec.name] = {
-            "title": spec.title,
-            "data": spec.data,
-            "cells": [_cell_json(c, spec, thesis) for c in sort_cells(group)],
-        }
+        group = [c for c in g.cells if c.data == spec.data]
         if not group:
             missing.append(f"{spec.title.split(':')[0]} (data={spec.data})")
             continue
-        md += [f"## {spec.title}", ""] + _table_md(spec, group, thesis) + [""]
+        md += [f"## {spec.title}", ""] + table_md(spec, group, g.thesis) + [""]
         if spec.data in ("unseen", "multi"):
-            fam = _family_md(group)
+            fam = family_md(group)
             if fam:
                 md += [f"Per-family F1 % on the {spec.data} test split:", ""] + fam + [""]
-    others = [c for c in cells if c.data not in known]
+    others = _others(g.cells)
     if others:
-        doc["tables"]["other"] = {
-            "title": "Other settings",
-            "data": None,
-            "cells": [_cell_json(c, None, thesis) for c in sort_cells(others)],
-        }
-        md += ["## Other settings", ""] + _table_md(None, others, thesis) + [""]
-        fam = _family_md(others)
+        md += ["## Other settings", ""] + table_md(None, others, g.thesis) + [""]
+        fam = family_md(others)
         if fam:
             md += ["Per-family F1 %:", ""] + fam + [""]
-
     if missing:
         md += [f"No runs yet for {', '.join(missing)}.", ""]
     md += ["## Figures", ""]
     for kind, (title, text) in FIGURE_TEXT.items():
-        shown = [(s, made[kind]) for s, made in figures.items() if kind in made]
+        shown = [(s, made[kind]) for s, made in g.figures.items() if kind in made]
         if not shown:
             continue
         md += [f"### {title}", "", text, ""]
         for setting, path in shown:
-            rel = path.relative_to(out_dir).as_posix()
+            rel = path.relative_to(g.out_dir).as_posix()
             md += [f"**{setting}**", "", f"![{title}, {setting}]({rel})", ""]
+    return md
 
-    (out_dir / "results.md").write_text("\n".join(md).rstrip() + "\n")
-    (out_dir / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
+
+def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples: int = 4) -> dict:
+    """Write results.md, results.json and figures/ into `out_dir`; return the JSON document."""
+    g = gather(run_dirs, Path(out_dir), n_samples)
+    doc = report_json(g)
+    (g.out_dir / "results.md").write_text("\n".join(report_markdown(g)).rstrip() + "\n")
+    (g.out_dir / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
     return doc
 
 

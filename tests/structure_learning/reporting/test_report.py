@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from helpers.runs import write_run
 
-from structure_learning.reporting import report
+from structure_learning.reporting import report, tables
 from structure_learning.reporting.cells import Stat, group_runs
 from structure_learning.training.runs import find_runs
 
@@ -101,7 +101,7 @@ def test_report_without_runs_says_what_to_do(tmp_path: Path, capsys):
 def test_stat_of_one_value_has_no_std():
     assert Stat.of([0.5]) == Stat(0.5, None, 1)
     assert Stat.of([None, float("nan")]) == Stat(None, None, 0)
-    assert report.pct(Stat(0.5, None, 1)) == "50.00"
+    assert tables.pct(Stat(0.5, None, 1)) == "50.00"
 
 
 def test_report_warns_when_a_cell_mixes_dataset_files(tmp_path: Path):
