@@ -114,21 +114,14 @@ def _masked_mean(x: torch.Tensor, w: torch.Tensor, dim: int = -1) -> torch.Tenso
     return (x * w).sum(dim) / w.sum(dim).clamp(min=1.0)
 
 
-def pair_evidence(
-    keypoints: torch.Tensor,
-    mask: torch.Tensor,
-    bands: int = 8,
-    distance_scale: str = "local",
-    spacing: str = "linear",
-    lags: tuple[float, ...] = (),
-) -> torch.Tensor:
-    """Invariant features of every keypoint pair.
+def pair_evidence(keypoints: torch.Tensor, mask: torch.Tensor, *options, **named) -> torch.Tensor:
+    """Invariant features of every keypoint pair, [B, K, K, 8 + bands + len(lags)]: the
+    evidence of `pair_geometry` (same arguments) without the mean distances.
 
     keypoints: [B, K, T, D] (D = 2 or 3), NaN where a keypoint is missing in a frame (any units)
     mask:      [B, K] bool, True for real keypoints
-    returns    [B, K, K, 8 + bands + len(lags)]
     """
-    return pair_geometry(keypoints, mask, bands, distance_scale, spacing, lags)[0]
+    return pair_geometry(keypoints, mask, *options, **named)[0]
 
 
 def pair_geometry(
@@ -177,6 +170,19 @@ def normalised_scene(keypoints: torch.Tensor, mask: torch.Tensor):
     return x / scale.clamp(min=EPS).sqrt()[:, None, None, None], w
 
 
+#: the evidence of a pair, group by group, in the order of its columns: the weights of a trained
+#: model (the shipped ones included) depend on this order, so a new group goes at the end
+EVIDENCE_GROUPS = (
+    "log_distance",  # 1: log mean distance in the unit of `distance_scale` (unit_log_distance)
+    "length_variation",  # 3: log CV, log relative range, log std of the log distance
+    "relative_speed",  # 2: log radial and log tangential speed, per mean distance
+    "radial_share",  # 1: radial / (radial + tangential) speed
+    "seen",  # 1: fraction of frames where both keypoints are seen
+    "spectrum",  # bands: log power of the relative length change, pooled into bands
+    "prediction_residuals",  # len(lags): log share a linear recurrence leaves unexplained
+)
+
+
 def pair_statistics(
     x: torch.Tensor,
     w: torch.Tensor,
@@ -189,17 +195,32 @@ def pair_statistics(
     """The evidence of the pairs (iu[p], ju[p]) that does not depend on other pairs.
 
     x, w: `normalised_scene` [B, K, T, 2] and [B, K, T]; iu, ju: [P] keypoint indices.
-    Returns (mean distance [B, P], the evidence less its first column [B, P, 7 + bands +
-    len(lags)]); the first column, the log mean distance in a local unit, needs the nearest
-    neighbours of the ends (`unit_log_distance`). Every output is computed pair by pair, so a
-    subset of the pairs gets the values it has among all of them."""
-    t = x.shape[2]
+    Returns (mean distance [B, P], the groups of EVIDENCE_GROUPS but the first, in order:
+    [B, P, 7 + bands + len(lags)]); the first group, the log mean distance in a local unit,
+    needs the nearest neighbours of the ends (`unit_log_distance`). Every output is computed
+    pair by pair, so a subset of the pairs gets the values it has among all of them."""
     diff64 = x[:, iu] - x[:, ju]  # [B, P, T, 2]
     diff = diff64.float()
     w = w.float()
     pw = w[:, iu] * w[:, ju]  # [B, P, T] both keypoints seen
     d = (diff.pow(2).sum(-1) + EPS**2).sqrt()  # [B, P, T]
     mean_d = _masked_mean(d, pw)
+    radial_speed, tangential_speed = relative_speeds(diff, d, mean_d, pw)
+    groups = [
+        length_variation(d, mean_d, pw),
+        torch.stack([(radial_speed + 1e-5).log(), (tangential_speed + 1e-5).log()], -1),
+        (radial_speed / (radial_speed + tangential_speed + EPS))[..., None],  # radial share
+        pw.mean(-1)[..., None],  # fraction of frames where the pair is seen
+        length_spectrum(d, mean_d, pw, bands, spacing),
+    ]
+    if lags:
+        groups.append(prediction_residuals(diff64, pw, lags))
+    return mean_d, torch.cat(groups, -1)
+
+
+def length_variation(d: torch.Tensor, mean_d: torch.Tensor, pw: torch.Tensor) -> torch.Tensor:
+    """How much each pair's distance d [B, P, T] varies where it is seen (pw): [B, P, 3] logs of
+    its coefficient of variation, its range relative to the mean, the std of log d."""
     std_d = _masked_mean((d - mean_d[..., None]) ** 2, pw).sqrt()
     big = torch.finfo(d.dtype).max
     d_max = torch.where(pw > 0, d, torch.full_like(d, -big)).amax(-1)
@@ -208,19 +229,34 @@ def pair_statistics(
     log_d = d.clamp(min=EPS).log()
     log_mean = _masked_mean(log_d, pw)
     log_std = _masked_mean((log_d - log_mean[..., None]) ** 2, pw).sqrt()
+    return torch.stack(
+        [
+            (std_d / mean_d.clamp(min=EPS) + 1e-5).log(),
+            (spread + 1e-5).log(),
+            (log_std + 1e-5).log(),
+        ],
+        -1,
+    )
 
-    # Relative velocity between consecutive frames where the pair is seen in both.
+
+def relative_speeds(diff, d, mean_d, pw) -> tuple[torch.Tensor, torch.Tensor]:
+    """(radial, tangential) mean speed [B, P] of each pair's relative position diff [B, P, T, D]
+    between consecutive frames where the pair is seen in both, per mean distance."""
     sw = pw[..., 1:] * pw[..., :-1]  # [B, P, T-1]
-    dv = diff[..., 1:, :] - diff[..., :-1, :]  # [B, P, T-1, 2]
+    dv = diff[..., 1:, :] - diff[..., :-1, :]  # [B, P, T-1, D]
     unit = diff[..., :-1, :] / d[..., :-1, None]
     radial = (dv * unit).sum(-1)  # change of length
     total = dv.pow(2).sum(-1)
     tangential = (total - radial**2).clamp(min=0.0).sqrt()
     radial_speed = _masked_mean(radial.abs(), sw) / mean_d.clamp(min=EPS)
     tangential_speed = _masked_mean(tangential, sw) / mean_d.clamp(min=EPS)
-    radial_share = radial_speed / (radial_speed + tangential_speed + EPS)
+    return radial_speed, tangential_speed
 
-    # Spectrum of the relative length change, pooled into bands of the rfft bins.
+
+def length_spectrum(d, mean_d, pw, bands: int, spacing: str) -> torch.Tensor:
+    """Log power [B, P, bands] of the relative length change d / mean - 1, its rfft bins pooled
+    into `bands` (`band_edges`)."""
+    t = d.shape[-1]
     rel = (d / mean_d[..., None].clamp(min=EPS) - 1.0) * pw
     power = torch.fft.rfft(rel, dim=-1).abs().pow(2) / t  # [B, P, T//2+1]
     edges = band_edges(power.shape[-1], bands, spacing).to(d.device)
@@ -228,24 +264,14 @@ def pair_statistics(
         [power[..., edges[i] : max(edges[i + 1], edges[i] + 1)].mean(-1) for i in range(bands)],
         -1,
     )
-    stats = torch.stack(
-        [
-            (std_d / mean_d.clamp(min=EPS) + 1e-5).log(),
-            (spread + 1e-5).log(),
-            (log_std + 1e-5).log(),
-            (radial_speed + 1e-5).log(),
-            (tangential_speed + 1e-5).log(),
-            radial_share,
-            pw.mean(-1),  # fraction of frames where the pair is seen
-        ],
-        -1,
-    )
-    parts = [stats, (spectrum + 1e-8).log()]
-    if lags:
-        d64 = (diff64.pow(2).sum(-1) + EPS**2).sqrt()
-        residual = [prediction_residual(d64, pw.double(), lag) for lag in lags]
-        parts.append((torch.stack(residual, -1).float() + 1e-6).log())
-    return mean_d, torch.cat(parts, -1)
+    return (spectrum + 1e-8).log()
+
+
+def prediction_residuals(diff64: torch.Tensor, pw: torch.Tensor, lags) -> torch.Tensor:
+    """Log [B, P, len(lags)] of `prediction_residual` of each pair's distance (in float64)."""
+    d64 = (diff64.pow(2).sum(-1) + EPS**2).sqrt()
+    residual = [prediction_residual(d64, pw.double(), lag) for lag in lags]
+    return (torch.stack(residual, -1).float() + 1e-6).log()
 
 
 def unit_log_distance(
