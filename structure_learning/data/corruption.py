@@ -205,12 +205,7 @@ def corrupt_keypoints(
         if spec.missing:
             x = transforms.drop_keypoints(x, spec.missing, rng)
         if spec.drop_frames:
-            t = x.shape[0]
-            lost = rng.random(t) < spec.drop_frames
-            if (~lost).sum() < min(16, t):
-                lost[rng.choice(t, size=min(16, t), replace=False)] = False
-            x = x.copy()
-            x[lost] = np.nan
+            x = transforms.drop_frames(x, spec.drop_frames, rng)
         kp[n, :, :k] = x
     if spec.n_frames:
         kp = transforms.resample_frames(kp, int(spec.n_frames))  # time is axis -3

@@ -6,7 +6,8 @@ new array; inputs are never modified. Scales are relative to the scene, so one s
 
     add_noise(kp, sigma, link_scale, rng)   Gaussian noise, sigma as a fraction of link_scale
     drop_keypoints(kp, rate, rng)           each (frame, keypoint) missing with prob. `rate`
-    drop_frames(kp, rate, rng)              whole frames removed (the sequence gets shorter)
+    drop_frames(kp, rate, rng)              whole frames missing (NaN; T stays)
+    remove_frames(kp, rate, rng)            whole frames taken out (the sequence gets shorter)
     resample_frames(kp, n_frames)           another frame rate or length T, linear in time
     random_similarity(kp, rng, ...)         rotation (3-D for D = 3), uniform scale and translation
     random_rotation(rng, d)                 a uniform random rotation matrix [d, d]
@@ -58,8 +59,8 @@ def drop_keypoints(
     return out
 
 
-def drop_frames(keypoints: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
-    """Remove each frame with probability `rate` (at least 16 frames are kept)."""
+def remove_frames(keypoints: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Take each frame out with probability `rate` (at least 16 frames are kept): T shrinks."""
     if not 0 <= rate < 1:
         raise ValueError(f"frame drop rate must be in [0, 1), got {rate}")
     t = keypoints.shape[-3]
@@ -67,6 +68,18 @@ def drop_frames(keypoints: np.ndarray, rate: float, rng: np.random.Generator) ->
     if keep.sum() < min(16, t):
         keep[np.sort(rng.choice(t, size=min(16, t), replace=False))] = True
     return keypoints[..., keep, :, :].copy()
+
+
+def drop_frames(keypoints: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """keypoints [T, K, D] with each whole frame missing (NaN) with probability `rate`; at
+    least 16 frames (all of a shorter clip) stay. T does not change (`remove_frames` cuts)."""
+    t = keypoints.shape[0]
+    lost = rng.random(t) < rate
+    if (~lost).sum() < min(16, t):
+        lost[rng.choice(t, size=min(16, t), replace=False)] = False
+    out = keypoints.copy()
+    out[lost] = np.nan
+    return out
 
 
 def resample_frames(keypoints: np.ndarray, n_frames: int) -> np.ndarray:

@@ -137,7 +137,7 @@ def test_drop_keypoints_rate_and_floor():
 
 def test_drop_and_resample_frames():
     kp = np.arange(100, dtype=float)[:, None, None] * np.ones((1, 3, 2))
-    dropped = transforms.drop_frames(kp, 0.5, np.random.default_rng(0))
+    dropped = transforms.remove_frames(kp, 0.5, np.random.default_rng(0))
     assert 30 < dropped.shape[0] < 70
     assert np.all(np.diff(dropped[:, 0, 0]) > 0)  # order kept
     half = transforms.resample_frames(kp, 50)
