@@ -491,21 +491,9 @@ def _load_npz(path: Path) -> dict[str, np.ndarray]:
         return {k: (z[k].astype(object) if z[k].dtype.kind == "U" else z[k]) for k in z.files}
 
 
-def generate_dataset(cfg, *, quiet: bool = False) -> Path:
-    """Generate the file of `cfg` (a composed generator config); returns its path."""
-    validate(cfg)
-    out = output_path(cfg)
-    check_output(out, bool(cfg.get("overwrite", False)))
-    st = settings(cfg)
-    tasks = plan(cfg)
-    K, E = plan_sizes(tasks)
-    N = len(tasks)
-    shard = parse_shard(cfg["shard"]) if cfg.get("shard") is not None else None
-    lo, hi = (0, N) if shard is None else (shard[0] * N // shard[1], (shard[0] + 1) * N // shard[1])
-    size = int(cfg.get("chunk_size", 100))
-    starts = list(range(lo, hi, size))
-
-    # resumable: finished chunks wait in a folder tied to this exact content and range
+def _parts_dir(cfg, out: Path, lo: int, hi: int, size: int) -> Path:
+    """The folder where finished chunks wait (resumable), tied to this exact content and
+    range: a folder of another config or range is emptied; stale temp files are removed."""
     key = hashlib.sha256(
         (yaml.safe_dump(content_config(cfg), sort_keys=True) + f"{lo}:{hi}:{size}").encode()
     ).hexdigest()[:16]
@@ -518,19 +506,20 @@ def generate_dataset(cfg, *, quiet: bool = False) -> Path:
     (parts_dir / "key").write_text(key)
     for stale in out.parent.glob(f".{out.name}.*.tmp"):  # left by a writer that was killed
         stale.unlink(missing_ok=True)
+    return parts_dir
 
-    todo = [s for s in starts if not (parts_dir / f"c{s:08d}.npz").exists()]
-    extra = {n: REGISTRY[n] for n in (cfg["dataset"].get("extra_families") or {})}
-    batch = int(cfg.get("batch", 100))
-    jobs = [_Job(st, tasks[s : min(s + size, hi)], K, E, extra, batch) for s in todo]
+
+def _run_chunks(cfg, jobs: list, todo: list[int], parts_dir: Path, total: int, quiet: bool):
+    """Run the chunks not done yet (`jobs`, starting at `todo`), in worker processes, each
+    saved to `parts_dir` as it finishes; a progress bar over the `total` episodes."""
     workers = int(cfg.get("workers", 0)) or os.cpu_count() or 1
     workers = min(workers, max(1, len(jobs)))
     show = bool(cfg.get("progress", True)) and not quiet
     from tqdm import tqdm
 
     bar = tqdm(
-        total=hi - lo,
-        initial=(hi - lo) - sum(len(j.tasks) for j in jobs),
+        total=total,
+        initial=total - sum(len(j.tasks) for j in jobs),
         desc=f"arms {cfg['dataset']['name']}",
         unit="ep",
         disable=not show,
@@ -551,6 +540,31 @@ def generate_dataset(cfg, *, quiet: bool = False) -> Path:
             pool.terminate()
             pool.join()
         bar.close()
+
+
+def generate_dataset(cfg, *, quiet: bool = False) -> Path:
+    """Generate the file of `cfg` (a composed generator config); returns its path.
+
+    Plans every episode, runs the chunks of this shard's range (resumable: `_parts_dir`,
+    `_run_chunks`), then writes the file with its splits (or a shard's range)."""
+    validate(cfg)
+    out = output_path(cfg)
+    check_output(out, bool(cfg.get("overwrite", False)))
+    st = settings(cfg)
+    tasks = plan(cfg)
+    K, E = plan_sizes(tasks)
+    N = len(tasks)
+    shard = parse_shard(cfg["shard"]) if cfg.get("shard") is not None else None
+    lo, hi = (0, N) if shard is None else (shard[0] * N // shard[1], (shard[0] + 1) * N // shard[1])
+    size = int(cfg.get("chunk_size", 100))
+    starts = list(range(lo, hi, size))
+    parts_dir = _parts_dir(cfg, out, lo, hi, size)
+
+    todo = [s for s in starts if not (parts_dir / f"c{s:08d}.npz").exists()]
+    extra = {n: REGISTRY[n] for n in (cfg["dataset"].get("extra_families") or {})}
+    batch = int(cfg.get("batch", 100))
+    jobs = [_Job(st, tasks[s : min(s + size, hi)], K, E, extra, batch) for s in todo]
+    _run_chunks(cfg, jobs, todo, parts_dir, hi - lo, quiet)
 
     arrays = _concat([_load_npz(parts_dir / f"c{s:08d}.npz") for s in starts])
     attrs = file_attrs(cfg)

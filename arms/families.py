@@ -277,154 +277,186 @@ def draw_dimensions(
     )
 
 
+class _Draft:
+    """A blueprint being drawn: its bodies, keypoints and edges, added stage by stage."""
+
+    def __init__(self, family: Family, dims: Dimensions):
+        self.family, self.dims = family, dims
+        self.L = [float(x) for x in dims.lengths]
+        self.bodies: list[BodySpec] = []
+        self.keypoints: list[str] = []
+        self.edges: list[tuple[int, int]] = []
+        self.edge_types: list[int] = []
+        self.couplings: dict[str, dict[str, float]] = {}
+        self.loops: list[tuple[str, str]] = []
+        self.spine: list[int] = []
+        self.node = {0: "base"}  # the body at the end of each link
+        self.kind = "arm"  # the kind of the edges being added
+        self.index: dict[str, int] = {}
+
+    def kp(self, name: str) -> int:
+        self.index[name] = len(self.keypoints)
+        self.keypoints.append(name)
+        return self.index[name]
+
+    def edge(self, a: str, b: str) -> int:
+        self.edges.append((self.index[a], self.index[b]))
+        self.edge_types.append(LINK_TYPES.index(self.kind))
+        return len(self.edges) - 1
+
+    def body(self, name: str) -> BodySpec:
+        return next(b for b in self.bodies if b.name == name)
+
+    def chain(self) -> None:
+        """base -> l1 (hinge h1) -> n1 (slide s1) -> l2 ... -> nn: the spine j0 - j1 - ... - jn."""
+        L, family = self.L, self.family
+        self.bodies.append(BodySpec("base", None, (0.0, 0.0), sites={"j0": (0.0, 0.0)}))
+        self.kp("j0")
+        for k in range(1, family.n_links + 1):
+            self.bodies.append(
+                BodySpec(
+                    f"l{k}",
+                    self.node[k - 1],
+                    (0.0, 0.0),
+                    hinge=f"h{k}",
+                    segments=[((0, 0), (L[k - 1], 0))],
+                    axes=JOINT_AXES[family.joint(k)],
+                )
+            )
+            self.bodies.append(
+                BodySpec(
+                    f"n{k}", f"l{k}", (L[k - 1], 0.0), slide=f"s{k}", sites={f"j{k}": (0.0, 0.0)}
+                )
+            )
+            self.node[k] = f"n{k}"
+            self.kp(f"j{k}")
+            self.spine.append(self.edge(f"j{k - 1}", f"j{k}"))
+
+    def parallelograms(self) -> None:
+        # Bar pivot p on the node at j(i-1); the bar, as long as link i, ends at c, which a
+        # coupler hinged at ji holds by a connect equality. Hinges coupled: bar = h_i,
+        # coupler = -h_i, so the coupler stays parallel to the parent and the loop stays closed.
+        self.kind = "loop"
+        L = self.L
+        for i in self.family.parallelograms:
+            ux, uy = self.dims.bracket[i][0] * L[i - 1], self.dims.bracket[i][1] * L[i - 1]
+            parent = self.node[i - 1]
+            pb = self.body(parent)
+            pb.sites[f"p{i}"] = (ux, uy)
+            pb.segments.append(((0.0, 0.0), (ux, uy)))
+            link_axes = JOINT_AXES[self.family.joint(i)]  # bar and coupler turn with link i
+            self.bodies.append(
+                BodySpec(
+                    f"bar{i}",
+                    parent,
+                    (ux, uy),
+                    hinge=f"hb{i}",
+                    segments=[((0, 0), (L[i - 1], 0))],
+                    axes=link_axes,
+                )
+            )
+            self.bodies.append(
+                BodySpec(
+                    f"barn{i}", f"bar{i}", (L[i - 1], 0.0), slide=f"s{i}", sites={f"c{i}": (0, 0)}
+                )
+            )
+            self.bodies.append(
+                BodySpec(
+                    f"cpl{i}",
+                    self.node[i],
+                    (0.0, 0.0),
+                    hinge=f"hc{i}",
+                    sites={f"cc{i}": (ux, uy)},
+                    segments=[((0.0, 0.0), (ux, uy))],
+                    axes=link_axes,
+                )
+            )
+            self.couplings[f"hb{i}"] = {f"h{i}": 1.0}
+            self.couplings[f"hc{i}"] = {f"h{i}": -1.0}
+            self.loops.append((f"c{i}", f"cc{i}"))
+            self.kp(f"p{i}")
+            self.kp(f"c{i}")
+            self.edge(f"j{i - 1}", f"p{i}")
+            self.edge(f"p{i}", f"c{i}")
+            self.edge(f"j{i}", f"c{i}")
+
+    @property
+    def side_axes(self):
+        return JOINT_AXES["y" if self.family.spatial else "z"]  # side links and fingers
+
+    def branches(self) -> None:
+        self.kind = "branch"
+        for j, c in self.family.branches:
+            for m in range(c):
+                length, angle = self.dims.side[(j, m)]
+                ls = length * self.L[j - 1]
+                name = f"b{j}_{m}"
+                self.bodies.append(
+                    BodySpec(
+                        f"side{j}_{m}",
+                        self.node[j],
+                        (0.0, 0.0),
+                        angle=angle,
+                        hinge=f"hs{j}_{m}",
+                        sites={name: (ls, 0.0)},
+                        segments=[((0, 0), (ls, 0))],
+                        axes=self.side_axes,
+                    )
+                )
+                self.kp(name)
+                self.edge(f"j{j}", name)
+
+    def trusses(self) -> None:
+        self.kind = "truss"
+        for i in self.family.trusses:
+            along, across = self.dims.apex[i]
+            lb = self.body(f"l{i}")
+            pos = (along * self.L[i - 1], across * self.L[i - 1])
+            lb.sites[f"a{i}"] = pos
+            lb.segments += [((0.0, 0.0), pos), (pos, (self.L[i - 1], 0.0))]
+            self.kp(f"a{i}")
+            self.edge(f"j{i - 1}", f"a{i}")
+            self.edge(f"a{i}", f"j{i}")
+
+    def end_effector(self, ee: str) -> None:
+        self.kind = "end_effector"
+        n, dims = self.family.n_links, self.dims
+        _end_effector(
+            self.bodies, self.node[n], f"j{n}", ee, dims.ee_size * self.L[n - 1], dims.ee_angle,
+            self.kp, self.edge, self.side_axes,
+        )  # fmt: skip
+
+
 def blueprint(family: Family, ee: str, dims: Dimensions) -> Blueprint:
     """The arm of `family` with end effector `ee` and sizes `dims`, all hinges at zero.
 
     Body tree: base -> l1 (hinge h1) -> n1 (slide s1) -> l2 (hinge h2) -> n2 ... -> ln -> nn.
-    Link k runs from keypoint j(k-1) (origin of l<k>) to jk (origin of node n<k>).
+    Link k runs from keypoint j(k-1) (origin of l<k>) to jk (origin of node n<k>); then the
+    parallelogram loops, side branches, trusses and the end effector, each edge of its kind.
     """
     if ee not in family.end_effectors:
         raise KeyError(f"family {family.name} has no sub-structure '{ee}'")
     n = family.n_links
-    L = [float(x) for x in dims.lengths]
-    bodies: list[BodySpec] = []
-    keypoints: list[str] = []
-    edges: list[tuple[int, int]] = []
-    couplings: dict[str, dict[str, float]] = {}
-    loops: list[tuple[str, str]] = []
-    edge_types: list[int] = []
-    kind = ["arm"]  # the kind of the edges being added
-
-    index: dict[str, int] = {}
-
-    def kp(name: str) -> int:
-        index[name] = len(keypoints)
-        keypoints.append(name)
-        return index[name]
-
-    def edge(a: str, b: str) -> int:
-        edges.append((index[a], index[b]))
-        edge_types.append(LINK_TYPES.index(kind[0]))
-        return len(edges) - 1
-
-    node = {0: "base"}
-    bodies.append(BodySpec("base", None, (0.0, 0.0), sites={"j0": (0.0, 0.0)}))
-    kp("j0")
-    spine = []
-    for k in range(1, n + 1):
-        bodies.append(
-            BodySpec(
-                f"l{k}",
-                node[k - 1],
-                (0.0, 0.0),
-                hinge=f"h{k}",
-                segments=[((0, 0), (L[k - 1], 0))],
-                axes=JOINT_AXES[family.joint(k)],
-            )
-        )
-        bodies.append(
-            BodySpec(f"n{k}", f"l{k}", (L[k - 1], 0.0), slide=f"s{k}", sites={f"j{k}": (0.0, 0.0)})
-        )
-        node[k] = f"n{k}"
-        kp(f"j{k}")
-        spine.append(edge(f"j{k - 1}", f"j{k}"))
-
-    kind[0] = "loop"
-    for i in family.parallelograms:
-        # Bar pivot p on the node at j(i-1); the bar, as long as link i, ends at c, which a
-        # coupler hinged at ji holds by a connect equality. Hinges coupled: bar = h_i,
-        # coupler = -h_i, so the coupler stays parallel to the parent and the loop stays closed.
-        ux, uy = dims.bracket[i][0] * L[i - 1], dims.bracket[i][1] * L[i - 1]
-        parent = node[i - 1]
-        pb = next(b for b in bodies if b.name == parent)
-        pb.sites[f"p{i}"] = (ux, uy)
-        pb.segments.append(((0.0, 0.0), (ux, uy)))
-        link_axes = JOINT_AXES[family.joint(i)]  # bar and coupler turn with link i
-        bodies.append(
-            BodySpec(
-                f"bar{i}",
-                parent,
-                (ux, uy),
-                hinge=f"hb{i}",
-                segments=[((0, 0), (L[i - 1], 0))],
-                axes=link_axes,
-            )
-        )
-        bodies.append(
-            BodySpec(f"barn{i}", f"bar{i}", (L[i - 1], 0.0), slide=f"s{i}", sites={f"c{i}": (0, 0)})
-        )
-        bodies.append(
-            BodySpec(
-                f"cpl{i}",
-                node[i],
-                (0.0, 0.0),
-                hinge=f"hc{i}",
-                sites={f"cc{i}": (ux, uy)},
-                segments=[((0.0, 0.0), (ux, uy))],
-                axes=link_axes,
-            )
-        )
-        couplings[f"hb{i}"] = {f"h{i}": 1.0}
-        couplings[f"hc{i}"] = {f"h{i}": -1.0}
-        loops.append((f"c{i}", f"cc{i}"))
-        kp(f"p{i}")
-        kp(f"c{i}")
-        edge(f"j{i - 1}", f"p{i}")
-        edge(f"p{i}", f"c{i}")
-        edge(f"j{i}", f"c{i}")
-
-    side_axes = JOINT_AXES["y" if family.spatial else "z"]  # side links and fingers
-    kind[0] = "branch"
-    for j, c in family.branches:
-        for m in range(c):
-            length, angle = dims.side[(j, m)]
-            ls = length * L[j - 1]
-            name = f"b{j}_{m}"
-            bodies.append(
-                BodySpec(
-                    f"side{j}_{m}",
-                    node[j],
-                    (0.0, 0.0),
-                    angle=angle,
-                    hinge=f"hs{j}_{m}",
-                    sites={name: (ls, 0.0)},
-                    segments=[((0, 0), (ls, 0))],
-                    axes=side_axes,
-                )
-            )
-            kp(name)
-            edge(f"j{j}", name)
-
-    kind[0] = "truss"
-    for i in family.trusses:
-        along, across = dims.apex[i]
-        lb = next(b for b in bodies if b.name == f"l{i}")
-        pos = (along * L[i - 1], across * L[i - 1])
-        lb.sites[f"a{i}"] = pos
-        lb.segments += [((0.0, 0.0), pos), (pos, (L[i - 1], 0.0))]
-        kp(f"a{i}")
-        edge(f"j{i - 1}", f"a{i}")
-        edge(f"a{i}", f"j{i}")
-
-    kind[0] = "end_effector"
-    _end_effector(
-        bodies, node[n], f"j{n}", ee, dims.ee_size * L[n - 1], dims.ee_angle, kp, edge, side_axes
-    )
-
+    d = _Draft(family, dims)
+    d.chain()
+    d.parallelograms()
+    d.branches()
+    d.trusses()
+    d.end_effector(ee)
     return Blueprint(
         family=family.name,
         substructure=ee,
         n_links=n,
-        bodies=bodies,
-        keypoints=keypoints,
-        edges=edges,
-        spine=spine,
+        bodies=d.bodies,
+        keypoints=d.keypoints,
+        edges=d.edges,
+        spine=d.spine,
         tip=f"j{n}",
-        loops=loops,
-        couplings=couplings,
+        loops=d.loops,
+        couplings=d.couplings,
         slides=[f"s{k}" for k in range(1, n + 1)],
-        reach=float(sum(L)),
-        edge_types=edge_types,
+        reach=float(sum(d.L)),
+        edge_types=d.edge_types,
         spatial=family.spatial,
     )
 
