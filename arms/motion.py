@@ -71,17 +71,9 @@ def motion(
     return path, z0[None, :] + w[:, 2:]
 
 
-def motion_3d(
-    rng: np.random.Generator,
-    T: int,
-    base: np.ndarray,
-    tip0: np.ndarray,
-    reach: float,
-    band: tuple[float, float],
-    z0: np.ndarray,
-    scale: float = 1.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """`motion` in space: the end-effector path [T, 3] and the posture reference [T, nz].
+def motion_3d(rng, T, base, tip0, reach, band, z0, scale=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """`motion` in space (its arguments, `tip0` [3]): the end-effector path [T, 3] and the
+    posture reference [T, nz].
 
     Spherical about the base (at z = 0), starting at `tip0`: the radius squashed into `band` *
     reach as in `motion`, the azimuth two slow sines (0.4-0.9 rad, 0.4-1.2 cycles), the

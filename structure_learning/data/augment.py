@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from arms.camera import CameraView, axes
-from structure_learning.data.corruption import CameraRange, options_from
+from structure_learning.data.corruption import CameraRange, any_set, check_ranges, options_from
 
 
 @dataclass(frozen=True)
@@ -31,24 +31,13 @@ class Augment:
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
-        if not self.noise >= 0:
-            raise ValueError(f"augment.noise must be >= 0, got {self.noise}")
-        if not 0 <= self.merge <= 1:
-            raise ValueError(f"augment.merge must be in [0, 1], got {self.merge}")
-        for name in ("missing", "remove"):
-            if not 0 <= getattr(self, name) < 1:
-                raise ValueError(f"augment.{name} must be in [0, 1), got {getattr(self, name)}")
+        check_ranges(
+            self, "augment", at_least_zero=("noise",), fractions=("merge",), rates=("missing", "remove")
+        )
 
     @property
     def active(self) -> bool:
-        return bool(
-            self.noise
-            or self.missing
-            or self.similarity
-            or self.remove
-            or self.merge
-            or self.camera.enabled
-        )
+        return any_set(self, ("noise", "missing", "similarity", "remove", "merge"))
 
 
 def augment(cfg=None, **extra) -> Augment:

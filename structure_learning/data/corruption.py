@@ -93,6 +93,25 @@ def camera_range(cfg) -> CameraRange:
         raise ValueError(f"camera: {err}") from None
 
 
+def check_ranges(options, prefix: str, at_least_zero=(), fractions=(), rates=()) -> None:
+    """A one-line ValueError for the first field of `options` out of its range: `at_least_zero`
+    >= 0, `fractions` in [0, 1], `rates` in [0, 1) (shared by Corruption and augment.Augment)."""
+    for names, ok, what in [
+        (at_least_zero, lambda v: v >= 0, ">= 0"),
+        (fractions, lambda v: 0 <= v <= 1, "in [0, 1]"),
+        (rates, lambda v: 0 <= v < 1, "in [0, 1)"),
+    ]:
+        for name in names:
+            value = getattr(options, name)
+            if not ok(value):
+                raise ValueError(f"{prefix}.{name} must be {what}, got {value}")
+
+
+def any_set(options, names) -> bool:
+    """Whether any of the fields `names` of `options` is set, or its camera is on."""
+    return any(getattr(options, name) for name in names) or options.camera.enabled
+
+
 @dataclass(frozen=True)
 class Corruption:
     noise: float = 0.0  # Gaussian sigma, fraction of the episode's mean link length
@@ -105,11 +124,7 @@ class Corruption:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not self.noise >= 0:
-            raise ValueError(f"corrupt.noise must be >= 0, got {self.noise}")
-        for name in ("missing", "drop_frames"):
-            if not 0 <= getattr(self, name) < 1:
-                raise ValueError(f"corrupt.{name} must be in [0, 1), got {getattr(self, name)}")
+        check_ranges(self, "corrupt", at_least_zero=("noise",), rates=("missing", "drop_frames"))
         if self.n_frames is not None and int(self.n_frames) < 16:
             raise ValueError(f"corrupt.n_frames must be >= 16, got {self.n_frames}")
         bad = [p for p in self.parts if p not in PARTS]
@@ -118,14 +133,7 @@ class Corruption:
 
     @property
     def active(self) -> bool:
-        return bool(
-            self.noise
-            or self.missing
-            or self.drop_frames
-            or self.similarity
-            or self.n_frames
-            or self.camera.enabled
-        )
+        return any_set(self, ("noise", "missing", "drop_frames", "similarity", "n_frames"))
 
     def describe(self) -> str:
         bits = [

@@ -105,13 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="many files: write one JSON per input file, DIR/<name>.json (the folder is made)",
     )
-    p.add_argument(
-        "--jobs",
-        type=_positive,
-        default=1,
-        metavar="N",
-        help="many files: N processes, each loading the model once (default 1)",
-    )
+    jobs = "many files: N processes, each loading the model once (default 1)"
+    p.add_argument("--jobs", type=_positive, default=1, metavar="N", help=jobs)
 
     sub.add_parser("models", help="list the available models", description="List the models.")
 

@@ -348,6 +348,14 @@ def _mlp(inp: int, hidden: int, out: int, dropout: float) -> nn.Sequential:
     )
 
 
+def _gate(layer: nn.Module, hidden: int, aggregation: str) -> None:
+    """The aggregation of a layer, with its per-edge gate `select` where it is "gated" (made
+    first, so a seed initialises every layer's weights as before)."""
+    layer.aggregation = aggregation
+    if aggregation == "gated":
+        layer.select = nn.Linear(hidden, 1)
+
+
 class MessageLayer(nn.Module):
     """Edge -> node (gated sum or mean, and max) -> edge, symmetric in the edge's two ends.
 
@@ -357,9 +365,8 @@ class MessageLayer(nn.Module):
 
     def __init__(self, hidden: int, dropout: float, aggregation: str = "gated"):
         super().__init__()
-        self.aggregation = aggregation
+        _gate(self, hidden, aggregation)
         if aggregation == "gated":
-            self.select = nn.Linear(hidden, 1)
             self.value = nn.Linear(hidden, hidden)
         self.node = _mlp(2 * hidden, hidden, hidden, dropout)
         self.edge = _mlp(3 * hidden, hidden, hidden, dropout)
@@ -413,9 +420,7 @@ class TriangleLayer(nn.Module):
 
     def __init__(self, hidden: int, dropout: float, aggregation: str = "gated"):
         super().__init__()
-        self.aggregation = aggregation
-        if aggregation == "gated":
-            self.select = nn.Linear(hidden, 1)
+        _gate(self, hidden, aggregation)
         self.proj = nn.Linear(hidden, hidden)
         self.gate = nn.Linear(1, hidden)
         self.edge = _mlp(2 * hidden, hidden, hidden, dropout)
@@ -570,6 +575,10 @@ class _EdgeGraph:
 
 
 class Relational(nn.Module):
+    """Pair evidence -> edge embeddings -> message and triangle layers -> one logit per pair
+    (the module docstring tells the whole story; `edge_logits` is the sparse path of large
+    scenes)."""
+
     level = "object"
     inputs = ("keypoints", "mask")
 

@@ -398,62 +398,57 @@ def _figure(summary: dict, path: Path) -> None:
     plt.close(fig)
 
 
+REFIT_HELP = "also score rigidity baselines with a threshold refitted on the corrupted train part"
+
+
+def _subcommand(sub, kind: str, help: str, options: dict, out: str, refit: bool = True) -> None:
+    """Subcommand `kind`: run directories, its settings (`options`: flag -> add_argument
+    keywords), --out (default `out`) and, for the corrupting kinds, --refit-physics."""
+    p = sub.add_parser(kind, help=help)
+    p.add_argument("runs", nargs="+", help="train.py run directories")
+    for flag, keywords in options.items():
+        p.add_argument(flag, **keywords)
+    p.add_argument("--out", default=out)
+    if refit:
+        p.add_argument("--refit-physics", action="store_true", help=REFIT_HELP)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m structure_learning.evaluate", description=__doc__.split("\n\n")[0]
     )
     sub = parser.add_subparsers(dest="kind", required=True)
-    refit_help = (
-        "also score rigidity baselines with a threshold refitted on the corrupted train part"
-    )
-    noise = sub.add_parser("noise", help="F1 against Gaussian keypoint noise on the test part")
-    noise.add_argument("runs", nargs="+", help="train.py run directories")
-    noise.add_argument(
-        "--sigmas",
-        dest="values",
-        metavar="SIGMA",
-        nargs="+",
-        type=float,
-        default=[0, 0.005, 0.01, 0.02, 0.05],
-    )
-    noise.add_argument("--out", default="reports/robustness")
-    noise.add_argument("--refit-physics", action="store_true", help=refit_help)
-    missing = sub.add_parser("missing", help="F1 against keypoints missing in some frames")
-    missing.add_argument("runs", nargs="+", help="train.py run directories")
-    missing.add_argument(
-        "--rates", dest="values", metavar="RATE", nargs="+", type=float, default=[0, 0.1, 0.2, 0.4]
-    )
-    missing.add_argument("--out", default="reports/missing")
-    missing.add_argument("--refit-physics", action="store_true", help=refit_help)
-    frames = sub.add_parser("frames", help="F1 against the number of frames of a test clip")
-    frames.add_argument("runs", nargs="+", help="train.py run directories")
-    frames.add_argument(
-        "--lengths", dest="values", metavar="T", nargs="+", type=int, default=[200, 100, 50, 25]
-    )
-    frames.add_argument("--out", default="reports/frames")
-    size = sub.add_parser("size", help="F1 on every episode of other dataset files, against K")
-    size.add_argument("runs", nargs="+", help="train.py run directories")
-    size.add_argument(
-        "--data",
-        dest="values",
-        metavar="FILE",
-        nargs="+",
-        required=True,
-        help="dataset files (.h5)",
-    )
-    size.add_argument("--out", default="reports/size")
-    view = sub.add_parser("view", help="F1 against camera tilt and perspective on the test part")
-    view.add_argument("runs", nargs="+", help="train.py run directories")
-    view.add_argument(
-        "--tilts", metavar="DEG", nargs="+", type=float, default=[0, 15, 30, 45, 60],
-        help="camera tilts, degrees between the image plane and the plane of motion",
+    many = {"dest": "values", "nargs": "+"}
+    _subcommand(
+        sub, "noise", "F1 against Gaussian keypoint noise on the test part",
+        {"--sigmas": {**many, "metavar": "SIGMA", "type": float,
+                      "default": [0, 0.005, 0.01, 0.02, 0.05]}},
+        "reports/robustness",
     )  # fmt: skip
-    view.add_argument(
-        "--perspective", metavar="P", nargs="+", type=float, default=[0, 0.3],
-        help="perspective strengths, object extent / camera distance (0 = orthographic)",
+    _subcommand(
+        sub, "missing", "F1 against keypoints missing in some frames",
+        {"--rates": {**many, "metavar": "RATE", "type": float, "default": [0, 0.1, 0.2, 0.4]}},
+        "reports/missing",
     )  # fmt: skip
-    view.add_argument("--out", default="reports/view")
-    view.add_argument("--refit-physics", action="store_true", help=refit_help)
+    _subcommand(
+        sub, "frames", "F1 against the number of frames of a test clip",
+        {"--lengths": {**many, "metavar": "T", "type": int, "default": [200, 100, 50, 25]}},
+        "reports/frames", refit=False,
+    )  # fmt: skip
+    _subcommand(
+        sub, "size", "F1 on every episode of other dataset files, against K",
+        {"--data": {**many, "metavar": "FILE", "required": True, "help": "dataset files (.h5)"}},
+        "reports/size", refit=False,
+    )  # fmt: skip
+    _subcommand(
+        sub, "view", "F1 against camera tilt and perspective on the test part",
+        {"--tilts": {"metavar": "DEG", "nargs": "+", "type": float, "default": [0, 15, 30, 45, 60],
+                     "help": "camera tilts, degrees between the image plane and the plane of motion"},
+         "--perspective": {"metavar": "P", "nargs": "+", "type": float, "default": [0, 0.3],
+                           "help": "perspective strengths, object extent / camera distance "
+                                   "(0 = orthographic)"}},
+        "reports/view",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if args.kind == "view":
         if any(not 0 <= t < 90 for t in args.tilts):
