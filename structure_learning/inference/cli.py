@@ -127,7 +127,7 @@ def _fail(message: str) -> int:
 
 
 def _predict(args) -> int:
-    from structure_learning.inference.batch import is_pattern
+    from structure_learning.inference.files import is_pattern
 
     if (
         args.out_dir
@@ -144,7 +144,7 @@ def _predict_many(args) -> int:
     """Several files, a folder or a glob: one JSON per file into --out-dir, a progress line."""
     import time
 
-    from structure_learning.inference.batch import (
+    from structure_learning.inference.files import (
         PredictOptions,
         expand_inputs,
         output_paths,
