@@ -151,11 +151,17 @@ class Augment:
     merge: float = 0.0
     # per episode and batch, a fresh camera view (the keys of Corruption.camera): [.., 2] images
     camera: CameraRange = CameraRange()
+    # this many extra copies of every training episode, each turned about its centre by a random
+    # angle and mirrored with probability 1/2, made once at load time (so the feature models,
+    # whose inputs are computed once, can use them too); not part of `active`
+    copies: int = 0
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
         if not self.noise >= 0:
             raise ValueError(f"augment.noise must be >= 0, got {self.noise}")
+        if isinstance(self.copies, bool) or int(self.copies) != self.copies or self.copies < 0:
+            raise ValueError(f"augment.copies must be a whole number >= 0, got {self.copies}")
         if not 0 <= self.merge <= 1:
             raise ValueError(f"augment.merge must be in [0, 1], got {self.merge}")
         for name in ("missing", "remove"):
@@ -419,3 +425,38 @@ def corrupt_episodes(episodes, parts: dict[str, np.ndarray], spec: Corruption):
         arrays["keypoints"], arrays["n_keypoints"], arrays["links"], spec, chosen
     )
     return dataclasses.replace(episodes, arrays=arrays)
+
+
+def turned_copies(episodes, parts: dict[str, np.ndarray], copies: int, seed: int = 0):
+    """(episodes, parts) with `copies` extra copies of every episode of parts['train'] appended
+    to every array (arms.schema.Episodes) and to parts['train'].
+
+    Copy c of episode n is turned about its centre (the mean of its valid keypoints over all
+    frames) by an angle uniform in [0, 2 pi) in the plane of the first two coordinates, and
+    mirrored (x -> -x about the centre, before the turn) with probability 1/2, from the stream
+    [seed, n, c, 0x7A]: a turned or mirrored mechanism is a mechanism with the same links. The
+    same object when copies is 0."""
+    if copies <= 0:
+        return episodes, parts
+    arrays = episodes.arrays
+    n_total = len(arrays["keypoints"])
+    train = np.asarray(parts["train"], dtype=np.int64)
+    src = np.repeat(train, copies)
+    new = {name: np.asarray(a)[src] for name, a in arrays.items()}
+    kp = np.array(new["keypoints"], dtype=np.float64, copy=True)  # [M, T, K, D]
+    for row, n in enumerate(src):
+        k = int(new["n_keypoints"][row])
+        rng = np.random.default_rng([seed, int(n), row % copies, 0x7A])
+        x = kp[row, :, :k, :2]
+        centre = np.nanmean(x.reshape(-1, 2), axis=0)
+        angle = rng.uniform(0, 2 * np.pi)
+        c, s = np.cos(angle), np.sin(angle)
+        rot = np.array([[c, -s], [s, c]])
+        if rng.random() < 0.5:
+            rot = rot @ np.diag([-1.0, 1.0])
+        kp[row, :, :k, :2] = (x - centre) @ rot.T + centre
+    new["keypoints"] = kp.astype(np.asarray(arrays["keypoints"]).dtype)
+    out = {name: np.concatenate([np.asarray(a), new[name]]) for name, a in arrays.items()}
+    parts = dict(parts)
+    parts["train"] = np.concatenate([train, n_total + np.arange(len(src))])
+    return dataclasses.replace(episodes, arrays=out), parts

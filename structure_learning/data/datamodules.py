@@ -25,6 +25,7 @@ from structure_learning.corruption import (
     corruption,
     episode_link_scale,
     merge_scenes,
+    turned_copies,
 )
 from structure_learning.corruption import augment as augment_spec
 from structure_learning.data.episodes import (
@@ -173,7 +174,13 @@ class EpisodeDataModule(L.LightningDataModule):
             self.episodes = corrupt_episodes(self.episodes, self.parts, self.corrupt)
             log.info("corrupted the keypoints: %s", self.corrupt.describe())
         self._check_dim(self.episodes["keypoints"].shape[-1])
+        # the scaling is fitted on the training part as the file holds it, before any copies
         self.features = fit_feature_ranges(self.episodes, self.parts, self.features)
+        if self.augment.copies:
+            self.episodes, self.parts = turned_copies(
+                self.episodes, self.parts, self.augment.copies, self.seed
+            )
+            log.info("training part: %d turned copies of each episode", self.augment.copies)
         self.tensors = episode_tensors(self.episodes, self.features, self.path)
         self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
         counts = self.pair_counts
