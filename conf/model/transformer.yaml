@@ -10,7 +10,6 @@ net:
   feedforward: 128
   head_dim: 64
   dropout: 0.0
-  head: cosine         # cosine (unit vectors, learnt scale) | dot (the plain inner product)
 batch_size: 16         # episodes
 eval_batch_size: 64
 group_by_episode: false

@@ -29,9 +29,6 @@ class TransformerConfig:
     feedforward: int = 128
     head_dim: int = 64  # size of the vectors whose inner products are the logits
     dropout: float = 0.0
-    # cosine: s * <u_i, u_j> + b of unit vectors u (learnt s, b); dot: the plain inner product
-    # <W h_i, W h_j> / sqrt(head_dim) + b, the thesis' layer taken literally
-    head: str = "cosine"
 
 
 class InnerProductHead(nn.Module):
@@ -43,25 +40,17 @@ class InnerProductHead(nn.Module):
     pushes all logits down from their all-positive start.
     """
 
-    def __init__(self, d_model: int, head_dim: int, scale: float = 5.0, kind: str = "cosine"):
+    def __init__(self, d_model: int, head_dim: int, scale: float = 5.0):
         super().__init__()
-        if kind not in ("cosine", "dot"):
-            raise ValueError(f"unknown transformer head '{kind}' (use cosine or dot)")
-        self.kind = kind
         self.proj = nn.Linear(d_model, head_dim)
-        if kind == "cosine":
-            self.log_scale = nn.Parameter(torch.tensor(math.log(scale)))
+        self.log_scale = nn.Parameter(torch.tensor(math.log(scale)))
         self.bias = nn.Parameter(torch.zeros(()))
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
         # h: [B, K, D] -> [B, K, K]
-        u = self.proj(h)
-        if self.kind == "cosine":
-            u = F.normalize(u, dim=-1)
+        u = F.normalize(self.proj(h), dim=-1)
         sim = u @ u.transpose(1, 2)
         sim = 0.5 * (sim + sim.transpose(1, 2))  # exact symmetry
-        if self.kind == "dot":
-            return sim / math.sqrt(u.shape[-1]) + self.bias
         return self.log_scale.exp() * sim + self.bias
 
 
@@ -86,7 +75,7 @@ class Transformer(nn.Module):
             layer, config.encoder_layers, enable_nested_tensor=False
         )
         self.norm = nn.LayerNorm(config.d_model)
-        self.head = InnerProductHead(config.d_model, config.head_dim, kind=config.head)
+        self.head = InnerProductHead(config.d_model, config.head_dim)
 
     def forward(
         self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor, mask: torch.Tensor
