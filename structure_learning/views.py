@@ -27,6 +27,7 @@ nats of the objective over the identity, or makes the rigid pairs rigid to the f
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import torch
 
@@ -105,60 +106,129 @@ def near_pairs(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor, m: int =
     return order // k, order % k, ok
 
 
-def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs):
-    """The search's view of a batch: (i, j [B, P] the pairs of `near_pairs`, w [B, P, T] both
-    ends seen, x [B, K, T, 2], seen [B, K, T])."""
+class Ends(NamedTuple):
+    """The search's view of a batch (`pair_ends`): each pair's two ends in the frames read, one
+    coordinate per tensor, so that a candidate map is evaluated component by component."""
+
+    i: torch.Tensor  # [B, P] first end (index into K)
+    j: torch.Tensor  # [B, P] second end
+    w: torch.Tensor  # [B, P, T] 1.0 where both ends are seen (and the pair is one), else 0.0
+    n: torch.Tensor  # [B, P] frames with both ends seen, at least 1
+    enough: torch.Tensor  # [B, P] bool: at least 3 frames seen
+    xi0: torch.Tensor  # [B, P, T] the first end's coordinates (0 where unseen)
+    xi1: torch.Tensor
+    xj0: torch.Tensor  # [B, P, T] the second end's coordinates
+    xj1: torch.Tensor
+    quad: torch.Tensor  # [B, 3, P * T] u0^2, 2 u0 u1, u1^2 of the image vector u = x_i - x_j
+    x: torch.Tensor  # [B, K, T, 2] the frames read
+    seen: torch.Tensor  # [B, K, T]
+
+    def take(self, index: torch.Tensor) -> Ends:
+        """The ends of the scenes `index` (a subset, or scenes repeated)."""
+        return Ends(*(z[index] for z in self))
+
+
+def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs) -> Ends:
+    """The search's view of a batch: pairs (i, j, valid) from `near_pairs`, x [B, K, T, 2] and
+    seen [B, K, T] the frames read."""
     i, j, ok = pairs
     rows = torch.arange(x.shape[0], device=x.device)[:, None]
-    w = seen[rows, i] & seen[rows, j] & ok[..., None]
-    return i, j, w, x, seen
+    both = seen[rows, i] & seen[rows, j] & ok[..., None]
+    w = both.to(x.dtype)
+    count = w.sum(-1)
+    xi, xj = x[rows, i], x[rows, j]  # [B, P, T, 2]
+    u = xi - xj
+    quad = torch.stack([u[..., 0] ** 2, 2 * u[..., 0] * u[..., 1], u[..., 1] ** 2], 1)
+    return Ends(
+        i, j, w, count.clamp(min=1.0), count >= 3,
+        xi[..., 0].contiguous(), xi[..., 1].contiguous(),
+        xj[..., 0].contiguous(), xj[..., 1].contiguous(),
+        quad.flatten(2), x, seen,
+    )  # fmt: skip
 
 
-def pair_vectors(theta: torch.Tensor, ends) -> torch.Tensor:
-    """R(x_i) - R(x_j) of every pair under each candidate theta [B, C, 4]: [B, C, P, T, 2]
-    (the map applied to the K keypoints once, then the pairs gathered)."""
-    i, j, _, x, _ = ends
-    y = apply(theta, x[:, None])  # [B, C, K, T, 2]
-    shape = (-1, y.shape[1], -1, y.shape[3], y.shape[4])
-    yi = torch.gather(y, 2, i[:, None, :, None, None].expand(shape))
-    yj = torch.gather(y, 2, j[:, None, :, None, None].expand(shape))
-    return yi - yj
+def metric(theta: torch.Tensor):
+    """M = S^T S (= S^2) of theta [..., 4]: (m11, m12, m22), each [...]; |R(x_i) - R(x_j)|^2 is
+    u^T M u for u = x_i / (1 + p . x_i) - x_j / (1 + p . x_j)."""
+    a, b = theta[..., 0], theta[..., 1]
+    r = (a**2 + b**2).sqrt()
+    c = torch.cosh(r)
+    s = torch.where(r > 1e-12, torch.sinh(r) / r.clamp(min=1e-12), torch.ones_like(r))
+    s11, s12, s22 = c + s * a, s * b, c - s * a
+    return s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22
 
 
-def pair_scores(theta: torch.Tensor, ends) -> torch.Tensor:
+def _affine(theta: torch.Tensor) -> bool:
+    return not bool(theta[..., 2:].any())
+
+
+def _projected(theta: torch.Tensor, e: Ends):
+    """x / (1 + p . x) at both ends of every pair under each candidate theta [B, C, 4]:
+    (ui0, ui1, uj0, uj1), each [B, C, P, T]."""
+    p1, p2 = theta[..., 2, None, None], theta[..., 3, None, None]
+    xi0, xi1, xj0, xj1 = (z[:, None] for z in (e.xi0, e.xi1, e.xj0, e.xj1))
+    ri = 1.0 / (1.0 + p1 * xi0 + p2 * xi1)
+    rj = 1.0 / (1.0 + p1 * xj0 + p2 * xj1)
+    return xi0 * ri, xi1 * ri, xj0 * rj, xj1 * rj
+
+
+def log_lengths(theta: torch.Tensor, e: Ends) -> torch.Tensor:
+    """log |R(x_i) - R(x_j)| of every pair under each candidate theta [B, C, 4]: [B, C, P, T].
+    Affine candidates (p = 0) are one small matrix product on the image vectors' squares."""
+    m11, m12, m22 = metric(theta)
+    b, c = theta.shape[:2]
+    p, t = e.w.shape[1:]
+    if _affine(theta):
+        d2 = torch.bmm(torch.stack([m11, m12, m22], -1), e.quad).view(b, c, p, t)
+    else:
+        ui0, ui1, uj0, uj1 = _projected(theta, e)
+        u0, u1 = ui0 - uj0, ui1 - uj1
+        m11, m12, m22 = (m[..., None, None] for m in (m11, m12, m22))
+        d2 = u0 * (m11 * u0 + m12 * u1) + u1 * (m12 * u0 + m22 * u1)
+    return 0.5 * (d2 + 1e-24).log()
+
+
+def _centred(v: torch.Tensor, e: Ends) -> torch.Tensor:
+    """v [B, C, P, T] minus its mean over the frames seen, 0 where unseen."""
+    w = e.w[:, None]
+    mean = (v * w).sum(-1) / e.n[:, None]
+    return (v - mean[..., None]) * w
+
+
+def pair_scores(theta: torch.Tensor, e: Ends) -> torch.Tensor:
     """log(var_t log d + eps) of every pair under each candidate: theta [B, C, 4] -> [B, C, P]
     (inf where a pair has fewer than 3 frames seen)."""
-    w = ends[2]
-    v = pair_vectors(theta, ends)  # [B, C, P, T, 2]
-    wd = w.to(v.dtype)[:, None]
-    logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
-    n = wd.sum(-1)
-    mean = (logd * wd).sum(-1) / n.clamp(min=1.0)
-    var = ((logd - mean[..., None]) ** 2 * wd).sum(-1) / n.clamp(min=1.0)
+    centred = _centred(log_lengths(theta, e), e)
+    var = (centred * centred).sum(-1) / e.n[:, None]
     score = (var + EPS_VAR).log()
-    return torch.where((n >= 3).expand_as(score), score, torch.full_like(score, math.inf))
+    return torch.where(e.enough[:, None], score, math.inf)
 
 
-def _horizon_ok(theta: torch.Tensor, x: torch.Tensor, seen: torch.Tensor) -> torch.Tensor:
+def _horizon_ok(theta: torch.Tensor, e: Ends) -> torch.Tensor:
     """[B, C]: 1 + p . x >= MIN_DENOM at every seen point."""
-    px = torch.einsum("bcd,bktd->bckt", theta[..., 2:], x)
-    low = torch.where(seen[:, None], px, torch.full_like(px, math.inf)).amin((2, 3))
+    if _affine(theta):
+        return torch.ones(theta.shape[:2], dtype=torch.bool, device=theta.device)
+    px = torch.einsum("bcd,bktd->bckt", theta[..., 2:], e.x)
+    low = torch.where(e.seen[:, None], px, torch.full_like(px, math.inf)).amin((2, 3))
     return 1.0 + low >= MIN_DENOM
 
 
-def objective(theta: torch.Tensor, ends) -> torch.Tensor:
-    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs, plus
-    the pull; inf where the horizon crosses the scene. ends: `pair_ends`."""
-    x, seen = ends[3], ends[4]
-    score = pair_scores(theta, ends)
-    count = torch.isfinite(score).sum(-1)  # [B, C]
-    q = (count.to(x.dtype) * TRIM).ceil().clamp(min=1)
+def trimmed(score: torch.Tensor) -> torch.Tensor:
+    """[..., P] pair scores -> [...]: the mean of the lowest quarter of the finite ones (nan
+    where none is)."""
+    count = torch.isfinite(score).sum(-1)
+    q = (count.to(score.dtype) * TRIM).ceil().clamp(min=1)
     top = torch.sort(score, -1).values  # ascending, inf last
-    rank = torch.arange(top.shape[-1], device=x.device)
+    rank = torch.arange(top.shape[-1], device=score.device)
     j = torch.where(rank < q[..., None], top, torch.zeros_like(top)).sum(-1) / q
-    ok = count > 0
-    j = j + PULL * theta.pow(2).sum(-1)
-    return torch.where(ok & _horizon_ok(theta, x, seen) & torch.isfinite(j), j, math.inf)
+    return torch.where(count > 0, j, math.nan)
+
+
+def objective(theta: torch.Tensor, e: Ends) -> torch.Tensor:
+    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs, plus
+    the pull; inf where the horizon crosses the scene. e: `pair_ends`."""
+    j = trimmed(pair_scores(theta, e)) + PULL * theta.pow(2).sum(-1)
+    return torch.where(_horizon_ok(theta, e) & torch.isfinite(j), j, math.inf)
 
 
 def _grid(rows: list[list[float]], like: torch.Tensor) -> torch.Tensor:
@@ -185,16 +255,14 @@ def horizon_grid(like: torch.Tensor) -> torch.Tensor:
     return _grid(rows, like)
 
 
-def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
+def conic_starts(e: Ends, n: int = CONICS) -> torch.Tensor:
     """[B, n, 4]: the affine views that the pairs fitting one centred ellipse best ask for.
 
     Through an affine view a rigid link's vector v(t) stays on v^T M v = L^2, M = S^T S for the
     rectifying S, so S = M^(1/2) / det(M)^(1/4) of the least-squares conic through v(t). Pairs
     that barely turn fit any ellipse and are left out."""
-    i, j, w, x, _ = ends
-    rows = torch.arange(x.shape[0], device=x.device)[:, None]
-    v = x[rows, i] - x[rows, j]  # [B, P, T, 2]
-    wd = w.to(v.dtype)
+    v = torch.stack([e.xi0 - e.xj0, e.xi1 - e.xj1], -1)  # [B, P, T, 2]
+    wd = e.w
     frames = wd.sum(-1)
     scale = ((v.pow(2).sum(-1) * wd).sum(-1) / frames.clamp(min=1.0)).clamp(min=1e-12)
     v = v / scale.sqrt()[..., None, None]
@@ -222,48 +290,69 @@ def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
     return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
 
 
-def centred_logs(theta: torch.Tensor, ends):
-    """log d_ij(t) minus its mean over the frames seen, 0 where unseen: theta [B, C, 4] ->
-    ([B, C, P, T], var [B, C, P])."""
-    v = pair_vectors(theta, ends)
-    wd = ends[2].to(v.dtype)[:, None]
-    logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
-    n = wd.sum(-1).clamp(min=1.0)
-    centred = (logd - ((logd * wd).sum(-1) / n)[..., None]) * wd
-    return centred, centred.pow(2).sum(-1) / n
+def centred_logs(theta: torch.Tensor, e: Ends):
+    """The residuals of `refine` at theta [N, 4]: (log d_ij(t) minus its mean over the frames
+    seen, 0 where unseen [N, P, T]; var [N, P]; their derivatives in theta [N, 4, P, T])."""
+    a, b = theta[:, 0, None, None], theta[:, 1, None, None]
+    m11, m12, m22 = (m[:, None, None] for m in metric(theta))
+    ui0, ui1, uj0, uj1 = (z[:, 0] for z in _projected(theta[:, None], e))
+    u0, u1 = ui0 - uj0, ui1 - uj1
+    g0, g1 = m11 * u0 + m12 * u1, m12 * u0 + m22 * u1  # M u
+    d2 = u0 * g0 + u1 * g1 + 1e-24
+    logd = 0.5 * d2.log()
+    inv = 1.0 / d2
+    # p: d log d = (M u . du) / d^2, du/dp_k = -ui ui_k + uj uj_k
+    gi, gj = g0 * ui0 + g1 * ui1, g0 * uj0 + g1 * uj1
+    dp1 = (gj * uj0 - gi * ui0) * inv
+    dp2 = (gj * uj1 - gi * ui1) * inv
+    # (a, b): M = cosh(2r) I + f A, A = [[a, b], [b, -a]], f = sinh(2r) / r; h = f'(r) / r
+    r = (a**2 + b**2).sqrt()
+    small = r < 1e-3
+    rs = torch.where(small, torch.ones_like(r), r)
+    f = torch.where(small, 2.0 + (4.0 / 3.0) * r**2, torch.sinh(2 * rs) / rs)
+    h = torch.where(
+        small,
+        8.0 / 3.0 + (16.0 / 15.0) * r**2,
+        (2 * rs * torch.cosh(2 * rs) - torch.sinh(2 * rs)) / rs**3,
+    )
+    qi, qd, qo = u0 * u0 + u1 * u1, u0 * u0 - u1 * u1, 2 * u0 * u1
+    qa = a * qd + b * qo  # u^T A u
+    da = (f * a * qi + 0.5 * h * a * qa + 0.5 * f * qd) * inv
+    db = (f * b * qi + 0.5 * h * b * qa + 0.5 * f * qo) * inv
+    stacked = torch.stack([logd, da, db, dp1, dp2], 1)  # [N, 5, P, T]
+    centred = _centred(stacked, e)
+    var = centred[:, 0].pow(2).sum(-1) / e.n
+    return centred[:, 0], var, centred[:, 1:]
 
 
-def refine(theta: torch.Tensor, ends) -> tuple[torch.Tensor, torch.Tensor]:
+def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     """Gauss-Newton steps (Levenberg-Marquardt damped, iteratively reweighted) from theta
     [N, 4] on the pairs most rigid at the start: each pair's centred log-lengths are the
     residuals, weighted by 1 / (var + eps), so a step has the gradient of the objective and
     converges fast where the links are exactly rigid; a step is taken where it lowers the full
-    objective. -> (theta [N, 4], objective [N])."""
-    w = ends[2]
-    score = pair_scores(theta[:, None], ends)[:, 0]
+    objective. The residuals' derivatives are exact (the map's, in closed form).
+    -> (theta [N, 4], objective [N])."""
+    score = pair_scores(theta[:, None], e)[:, 0]
     count = torch.isfinite(score).sum(-1)
     q = (count.to(theta.dtype) * TRIM).ceil().clamp(min=1).long()
     kth = torch.sort(score, -1).values.gather(1, (q - 1)[:, None])
     chosen = ((score <= kth) & torch.isfinite(score)).to(theta.dtype)  # [N, P]
-    frames = w.to(theta.dtype).sum(-1).clamp(min=1.0)  # [N, P]
-    best = objective(theta[:, None], ends)[:, 0]
+    best = objective(theta[:, None], e)[:, 0]
     eye = torch.eye(4, dtype=theta.dtype, device=theta.device)
-    probe = torch.cat([torch.zeros_like(eye[:1]), STEP * eye])  # [5, 4]
     damping = torch.full_like(best, 1e-3)
     done = ~torch.isfinite(best)
     for _ in range(NEWTON):
-        res, var = centred_logs(theta[:, None] + probe[None], ends)  # [N, 5, P, T]
-        jac = (res[:, 1:] - res[:, :1]) / STEP  # [N, 4, P, T]
-        weight = chosen / (var[:, 0] + EPS_VAR) / frames / chosen.sum(-1, keepdim=True)
+        res, var, jac = centred_logs(theta, e)  # [N, P, T], [N, P], [N, 4, P, T]
+        weight = chosen / (var + EPS_VAR) / e.n / chosen.sum(-1, keepdim=True)
         jw = jac * weight[:, None, :, None]
         normal = torch.einsum("nipt,njpt->nij", jw, jac) + PULL * eye
-        grad = torch.einsum("nipt,npt->ni", jw, res[:, 0]) + PULL * theta
+        grad = torch.einsum("nipt,npt->ni", jw, res) + PULL * theta
         damped = normal + damping[:, None, None] * torch.diag_embed(normal.diagonal(0, 1, 2))
         ok = torch.isfinite(damped).flatten(1).all(-1) & torch.isfinite(grad).all(-1)
         damped = torch.where(ok[:, None, None], damped, eye.expand_as(damped))
         step = -torch.linalg.solve(damped, torch.where(ok[:, None], grad, 0.0)[..., None])[..., 0]
         cand = theta + step.clamp(-0.3, 0.3)
-        value = objective(cand[:, None], ends)[:, 0]
+        value = objective(cand[:, None], e)[:, 0]
         better = (value < best - 1e-9) & ok
         theta = torch.where(better[:, None], cand, theta)
         gain = torch.where(better, best - value, torch.zeros_like(best))
@@ -285,27 +374,27 @@ def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Ten
     xs, ss = x[:, :, frames], seen[:, :, frames]
     ends = pair_ends(xs, ss, near_pairs(x, seen, mask))
     # scenes whose near pairs are already as rigid as the floor allows stay as they are
-    plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0] <= math.log(RIGID * EPS_VAR)
+    plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0]
     theta = x.new_zeros(b, 4)
-    if bool(plain.all()):
+    rest = (plain > math.log(RIGID * EPS_VAR)).nonzero().squeeze(1)
+    if len(rest) == 0:
         return theta
-    rest = (~plain).nonzero().squeeze(1)
-    sub = tuple(z[rest] for z in ends)
+    sub = ends.take(rest)
     found = _search(sub)
     # a view is undone only where it makes the links clearly more rigid: under noise a frontal
     # scene's best map fits the noise by a fraction of a nat, a real tilt gains several; a map
     # that makes the rigid pairs rigid to the floor is used whatever it gains (a small tilt)
     value = objective(found[:, None], sub)[:, 0]
-    gain = objective(found.new_zeros(len(rest), 1, 4), sub)[:, 0] - value
+    gain = plain[rest] - value
     use = (gain >= MARGIN) | (value <= math.log(2.0 * EPS_VAR))
     theta[rest] = torch.where(use[:, None], found, torch.zeros_like(found))
     return theta
 
 
-def _search(ends) -> torch.Tensor:
+def _search(ends: Ends) -> torch.Tensor:
     """search() on the pair ends of the scenes that need it."""
-    b = ends[0].shape[0]
-    x = ends[3]
+    b = ends.i.shape[0]
+    x = ends.x
     rows = torch.arange(b, device=x.device)
     starts = torch.cat([tilt_grid(x)[None].expand(b, -1, -1), conic_starts(ends)], 1)
     affine = starts[rows, objective(starts, ends).argmin(1)]  # [B, 4]
@@ -315,5 +404,5 @@ def _search(ends) -> torch.Tensor:
     n = min(REFINED, starts.shape[1])
     pick = torch.topk(objective(starts, ends), n, dim=1, largest=False).indices
     starts = torch.gather(starts, 1, pick[..., None].expand(-1, -1, 4)).reshape(b * n, 4)
-    theta, value = refine(starts, [z.repeat_interleave(n, 0) for z in ends])
+    theta, value = refine(starts, ends.take(rows.repeat_interleave(n)))
     return theta.reshape(b, n, 4)[rows, value.reshape(b, n).argmin(1)]
