@@ -42,6 +42,7 @@ REFINED = 2  # starts refined side by side
 NEWTON = 10  # Gauss-Newton steps
 STEP = 1e-6  # finite-difference step in theta (float64)
 MARGIN = 0.25  # nats of the objective a map must gain over the identity to be used
+BLOCK = 2**18  # numbers per temporary of the candidates' evaluation (2 MiB in float64)
 RIGID = 1.001  # a scene whose rigid quarter has var(log d) below (RIGID - 1) * EPS_VAR stays
 
 
@@ -107,21 +108,19 @@ def near_pairs(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor, m: int =
 
 
 class Ends(NamedTuple):
-    """The search's view of a batch (`pair_ends`): each pair's two ends in the frames read, one
-    coordinate per tensor, so that a candidate map is evaluated component by component."""
+    """The search's view of a batch (`pair_ends`): the pairs, the frames where both ends are
+    seen, and the keypoints one coordinate per tensor (a candidate map is evaluated component
+    by component, on the K keypoints, and only then taken to the pairs)."""
 
     i: torch.Tensor  # [B, P] first end (index into K)
     j: torch.Tensor  # [B, P] second end
     w: torch.Tensor  # [B, P, T] 1.0 where both ends are seen (and the pair is one), else 0.0
     n: torch.Tensor  # [B, P] frames with both ends seen, at least 1
     enough: torch.Tensor  # [B, P] bool: at least 3 frames seen
-    xi0: torch.Tensor  # [B, P, T] the first end's coordinates (0 where unseen)
-    xi1: torch.Tensor
-    xj0: torch.Tensor  # [B, P, T] the second end's coordinates
-    xj1: torch.Tensor
     quad: torch.Tensor  # [B, 3, P * T] u0^2, 2 u0 u1, u1^2 of the image vector u = x_i - x_j
-    x: torch.Tensor  # [B, K, T, 2] the frames read
-    seen: torch.Tensor  # [B, K, T]
+    x0: torch.Tensor  # [B, K, 1, T] the keypoints' coordinates in the frames read (0 unseen)
+    x1: torch.Tensor
+    seen: torch.Tensor  # [B, K, 1, T]
 
     def take(self, index: torch.Tensor) -> Ends:
         """The ends of the scenes `index` (a subset, or scenes repeated)."""
@@ -133,84 +132,97 @@ def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs) -> Ends:
     seen [B, K, T] the frames read."""
     i, j, ok = pairs
     rows = torch.arange(x.shape[0], device=x.device)[:, None]
-    both = seen[rows, i] & seen[rows, j] & ok[..., None]
-    w = both.to(x.dtype)
+    w = (seen[rows, i] & seen[rows, j] & ok[..., None]).to(x.dtype)
     count = w.sum(-1)
-    xi, xj = x[rows, i], x[rows, j]  # [B, P, T, 2]
-    u = xi - xj
+    u = x[rows, i] - x[rows, j]  # [B, P, T, 2]
     quad = torch.stack([u[..., 0] ** 2, 2 * u[..., 0] * u[..., 1], u[..., 1] ** 2], 1)
-    return Ends(
-        i, j, w, count.clamp(min=1.0), count >= 3,
-        xi[..., 0].contiguous(), xi[..., 1].contiguous(),
-        xj[..., 0].contiguous(), xj[..., 1].contiguous(),
-        quad.flatten(2), x, seen,
-    )  # fmt: skip
+    x0, x1 = x[:, :, None, :, 0].contiguous(), x[:, :, None, :, 1].contiguous()
+    return Ends(i, j, w, count.clamp(min=1.0), count >= 3, quad.flatten(2), x0, x1, seen[:, :, None])
 
 
-def metric(theta: torch.Tensor):
-    """M = S^T S (= S^2) of theta [..., 4]: (m11, m12, m22), each [...]; |R(x_i) - R(x_j)|^2 is
-    u^T M u for u = x_i / (1 + p . x_i) - x_j / (1 + p . x_j)."""
+def at_pairs(z: torch.Tensor, e: Ends, i=None, j=None) -> torch.Tensor:
+    """z [B, K, ...] -> z_i - z_j [B, P, ...] for the pairs (i, j) [B, P] (default: e's)."""
+    i = e.i if i is None else i
+    j = e.j if j is None else j
+    b, k = z.shape[:2]
+    flat = z.reshape(b * k, -1)
+    base = (torch.arange(b, device=z.device) * k)[:, None]
+    zi = flat.index_select(0, (base + i).flatten())
+    zj = flat.index_select(0, (base + j).flatten())
+    return (zi - zj).view(b, i.shape[1], *z.shape[2:])
+
+
+def _shape(theta: torch.Tensor):
+    """S = expm([[a, b], [b, -a]]) of theta [..., 4]: (s11, s12, s22, r, sinh(r) / r)."""
     a, b = theta[..., 0], theta[..., 1]
     r = (a**2 + b**2).sqrt()
     c = torch.cosh(r)
     s = torch.where(r > 1e-12, torch.sinh(r) / r.clamp(min=1e-12), torch.ones_like(r))
-    s11, s12, s22 = c + s * a, s * b, c - s * a
-    return s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22
+    return c + s * a, s * b, c - s * a, r, s
 
 
 def _affine(theta: torch.Tensor) -> bool:
     return not bool(theta[..., 2:].any())
 
 
-def _projected(theta: torch.Tensor, e: Ends):
-    """x / (1 + p . x) at both ends of every pair under each candidate theta [B, C, 4]:
-    (ui0, ui1, uj0, uj1), each [B, C, P, T]."""
-    p1, p2 = theta[..., 2, None, None], theta[..., 3, None, None]
-    xi0, xi1, xj0, xj1 = (z[:, None] for z in (e.xi0, e.xi1, e.xj0, e.xj1))
-    ri = 1.0 / (1.0 + p1 * xi0 + p2 * xi1)
-    rj = 1.0 / (1.0 + p1 * xj0 + p2 * xj1)
-    return xi0 * ri, xi1 * ri, xj0 * rj, xj1 * rj
+def _keypoint_map(theta: torch.Tensor, e: Ends):
+    """R(x) of every keypoint under each candidate theta [B, C, 4]: (z0, z1, y0, y1, denom),
+    each [B, K, C, T]; y = x / (1 + p . x), z = S y."""
+    p1, p2 = theta[:, None, :, 2, None], theta[:, None, :, 3, None]  # [B, 1, C, 1]
+    s11, s12, s22 = (m[:, None, :, None] for m in _shape(theta)[:3])
+    denom = 1.0 + p1 * e.x0 + p2 * e.x1
+    y0, y1 = e.x0 / denom, e.x1 / denom
+    return s11 * y0 + s12 * y1, s12 * y0 + s22 * y1, y0, y1, denom
 
 
-def log_lengths(theta: torch.Tensor, e: Ends) -> torch.Tensor:
-    """log |R(x_i) - R(x_j)| of every pair under each candidate theta [B, C, 4]: [B, C, P, T].
-    Affine candidates (p = 0) are one small matrix product on the image vectors' squares."""
-    m11, m12, m22 = metric(theta)
+def _horizon(denom: torch.Tensor, e: Ends) -> torch.Tensor:
+    """denom [B, K, C, T] -> [B, C]: 1 + p . x >= MIN_DENOM at every seen point."""
+    low = torch.where(e.seen, denom, math.inf).amin(3).amin(1)
+    return low >= MIN_DENOM
+
+
+def _variance(logd: torch.Tensor, w: torch.Tensor, n: torch.Tensor) -> torch.Tensor:
+    """The variance over the last axis (frames) where w is 1: logd [..., T] -> [...]."""
+    mean = (logd * w).sum(-1) / n
+    centred = (logd - mean[..., None]) * w
+    return (centred * centred).sum(-1) / n
+
+
+def pair_scores(theta: torch.Tensor, e: Ends, horizon: bool = False):
+    """log(var_t log d + eps) of every pair under each candidate: theta [B, C, 4] -> [B, C, P]
+    (inf where a pair has fewer than 3 frames seen); with horizon, also `_horizon` [B, C].
+    Affine candidates (p = 0) are one small matrix product on the image vectors' squares.
+    The candidates go in blocks of at most BLOCK numbers per temporary (fresh large buffers
+    cost the allocator more than the arithmetic)."""
+    b, c = theta.shape[:2]
+    p, t = e.w.shape[1:]
+    per = b * p * t * (1 if _affine(theta) else 2)
+    step = max(1, BLOCK // max(per, 1))
+    if step >= c:
+        score, ok = _pair_scores(theta, e)
+    else:
+        parts = [_pair_scores(theta[:, k : k + step], e) for k in range(0, c, step)]
+        score, ok = torch.cat([z[0] for z in parts], 1), torch.cat([z[1] for z in parts], 1)
+    return (score, ok) if horizon else score
+
+
+def _pair_scores(theta: torch.Tensor, e: Ends):
     b, c = theta.shape[:2]
     p, t = e.w.shape[1:]
     if _affine(theta):
-        d2 = torch.bmm(torch.stack([m11, m12, m22], -1), e.quad).view(b, c, p, t)
+        s11, s12, s22 = _shape(theta)[:3]
+        m = torch.stack([s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22], -1)
+        d2 = torch.bmm(m, e.quad).view(b, c, p, t)
+        var = _variance(0.5 * (d2 + 1e-24).log(), e.w[:, None], e.n[:, None])  # [B, C, P]
+        ok = torch.ones(b, c, dtype=torch.bool, device=theta.device)
     else:
-        ui0, ui1, uj0, uj1 = _projected(theta, e)
-        u0, u1 = ui0 - uj0, ui1 - uj1
-        m11, m12, m22 = (m[..., None, None] for m in (m11, m12, m22))
-        d2 = u0 * (m11 * u0 + m12 * u1) + u1 * (m12 * u0 + m22 * u1)
-    return 0.5 * (d2 + 1e-24).log()
-
-
-def _centred(v: torch.Tensor, e: Ends) -> torch.Tensor:
-    """v [B, C, P, T] minus its mean over the frames seen, 0 where unseen."""
-    w = e.w[:, None]
-    mean = (v * w).sum(-1) / e.n[:, None]
-    return (v - mean[..., None]) * w
-
-
-def pair_scores(theta: torch.Tensor, e: Ends) -> torch.Tensor:
-    """log(var_t log d + eps) of every pair under each candidate: theta [B, C, 4] -> [B, C, P]
-    (inf where a pair has fewer than 3 frames seen)."""
-    centred = _centred(log_lengths(theta, e), e)
-    var = (centred * centred).sum(-1) / e.n[:, None]
-    score = (var + EPS_VAR).log()
-    return torch.where(e.enough[:, None], score, math.inf)
-
-
-def _horizon_ok(theta: torch.Tensor, e: Ends) -> torch.Tensor:
-    """[B, C]: 1 + p . x >= MIN_DENOM at every seen point."""
-    if _affine(theta):
-        return torch.ones(theta.shape[:2], dtype=torch.bool, device=theta.device)
-    px = torch.einsum("bcd,bktd->bckt", theta[..., 2:], e.x)
-    low = torch.where(e.seen[:, None], px, torch.full_like(px, math.inf)).amin((2, 3))
-    return 1.0 + low >= MIN_DENOM
+        z0, z1, _, _, denom = _keypoint_map(theta, e)
+        v = at_pairs(torch.stack([z0, z1], 2), e)  # [B, P, 2, C, T]
+        d2 = v[:, :, 0] ** 2 + v[:, :, 1] ** 2
+        var = _variance(0.5 * (d2 + 1e-24).log(), e.w[:, :, None], e.n[..., None]).transpose(1, 2)
+        ok = _horizon(denom, e)
+    score = torch.where(e.enough[:, None], (var + EPS_VAR).log(), math.inf)
+    return score, ok
 
 
 def trimmed(score: torch.Tensor) -> torch.Tensor:
@@ -227,8 +239,9 @@ def trimmed(score: torch.Tensor) -> torch.Tensor:
 def objective(theta: torch.Tensor, e: Ends) -> torch.Tensor:
     """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs, plus
     the pull; inf where the horizon crosses the scene. e: `pair_ends`."""
-    j = trimmed(pair_scores(theta, e)) + PULL * theta.pow(2).sum(-1)
-    return torch.where(_horizon_ok(theta, e) & torch.isfinite(j), j, math.inf)
+    score, ok = pair_scores(theta, e, horizon=True)
+    j = trimmed(score) + PULL * theta.pow(2).sum(-1)
+    return torch.where(ok & torch.isfinite(j), j, math.inf)
 
 
 def _grid(rows: list[list[float]], like: torch.Tensor) -> torch.Tensor:
@@ -261,7 +274,7 @@ def conic_starts(e: Ends, n: int = CONICS) -> torch.Tensor:
     Through an affine view a rigid link's vector v(t) stays on v^T M v = L^2, M = S^T S for the
     rectifying S, so S = M^(1/2) / det(M)^(1/4) of the least-squares conic through v(t). Pairs
     that barely turn fit any ellipse and are left out."""
-    v = torch.stack([e.xi0 - e.xj0, e.xi1 - e.xj1], -1)  # [B, P, T, 2]
+    v = at_pairs(torch.stack([e.x0[:, :, 0], e.x1[:, :, 0]], -1), e)  # [B, P, T, 2]
     wd = e.w
     frames = wd.sum(-1)
     scale = ((v.pow(2).sum(-1) * wd).sum(-1) / frames.clamp(min=1.0)).clamp(min=1e-12)
@@ -290,39 +303,40 @@ def conic_starts(e: Ends, n: int = CONICS) -> torch.Tensor:
     return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
 
 
-def centred_logs(theta: torch.Tensor, e: Ends):
-    """The residuals of `refine` at theta [N, 4]: (log d_ij(t) minus its mean over the frames
-    seen, 0 where unseen [N, P, T]; var [N, P]; their derivatives in theta [N, 4, P, T])."""
+def centred_logs(theta: torch.Tensor, e: Ends, i: torch.Tensor, j: torch.Tensor, w: torch.Tensor):
+    """The residuals of `refine` at theta [N, 4] on the pairs (i, j) [N, Q], frames w [N, Q, T]:
+    (log d_ij(t) minus its mean over the frames seen, 0 where unseen [N, Q, T]; var [N, Q];
+    their derivatives in theta [N, 4, Q, T], in closed form)."""
+    z0, z1, y0, y1, _ = (v[:, :, 0] for v in _keypoint_map(theta[:, None], e))  # [N, K, T]
+    s11, s12, s22, r, s = (m[:, None, None] for m in _shape(theta))
     a, b = theta[:, 0, None, None], theta[:, 1, None, None]
-    m11, m12, m22 = (m[:, None, None] for m in metric(theta))
-    ui0, ui1, uj0, uj1 = (z[:, 0] for z in _projected(theta[:, None], e))
-    u0, u1 = ui0 - uj0, ui1 - uj1
-    g0, g1 = m11 * u0 + m12 * u1, m12 * u0 + m22 * u1  # M u
-    d2 = u0 * g0 + u1 * g1 + 1e-24
-    logd = 0.5 * d2.log()
-    inv = 1.0 / d2
-    # p: d log d = (M u . du) / d^2, du/dp_k = -ui ui_k + uj uj_k
-    gi, gj = g0 * ui0 + g1 * ui1, g0 * uj0 + g1 * uj1
-    dp1 = (gj * uj0 - gi * ui0) * inv
-    dp2 = (gj * uj1 - gi * ui1) * inv
-    # (a, b): M = cosh(2r) I + f A, A = [[a, b], [b, -a]], f = sinh(2r) / r; h = f'(r) / r
-    r = (a**2 + b**2).sqrt()
+    # dS/da = s a I + h a A + s diag(1, -1), dS/db = s b I + h b A + s [[0, 1], [1, 0]] for
+    # A = [[a, b], [b, -a]], s = sinh(r) / r, h = s'(r) / r; dz/dp_k = -z y_k
     small = r < 1e-3
     rs = torch.where(small, torch.ones_like(r), r)
-    f = torch.where(small, 2.0 + (4.0 / 3.0) * r**2, torch.sinh(2 * rs) / rs)
-    h = torch.where(
-        small,
-        8.0 / 3.0 + (16.0 / 15.0) * r**2,
-        (2 * rs * torch.cosh(2 * rs) - torch.sinh(2 * rs)) / rs**3,
-    )
-    qi, qd, qo = u0 * u0 + u1 * u1, u0 * u0 - u1 * u1, 2 * u0 * u1
-    qa = a * qd + b * qo  # u^T A u
-    da = (f * a * qi + 0.5 * h * a * qa + 0.5 * f * qd) * inv
-    db = (f * b * qi + 0.5 * h * b * qa + 0.5 * f * qo) * inv
-    stacked = torch.stack([logd, da, db, dp1, dp2], 1)  # [N, 5, P, T]
-    centred = _centred(stacked, e)
-    var = centred[:, 0].pow(2).sum(-1) / e.n
-    return centred[:, 0], var, centred[:, 1:]
+    h = torch.where(small, 1.0 / 3.0 + r**2 / 30.0, (rs * torch.cosh(rs) - torch.sinh(rs)) / rs**3)
+    ay0, ay1 = a * y0 + b * y1, b * y0 - a * y1  # A y
+    fields = torch.stack(
+        [
+            z0, z1,
+            s * a * y0 + h * a * ay0 + s * y0, s * a * y1 + h * a * ay1 - s * y1,  # dz/da
+            s * b * y0 + h * b * ay0 + s * y1, s * b * y1 + h * b * ay1 + s * y0,  # dz/db
+            -z0 * y0, -z1 * y0, -z0 * y1, -z1 * y1,  # dz/dp1, dz/dp2
+        ],
+        2,
+    )  # fmt: skip
+    v = at_pairs(fields, e, i, j)  # [N, Q, 10, T]
+    inv = 1.0 / (v[:, :, 0] ** 2 + v[:, :, 1] ** 2 + 1e-24)
+    logd = -0.5 * inv.log()
+    dv = v[:, :, 2:].unflatten(2, (4, 2))  # [N, Q, 4, 2, T]
+    dl = (dv[:, :, :, 0] * v[:, :, None, 0] + dv[:, :, :, 1] * v[:, :, None, 1]) * inv[:, :, None]
+    stacked = torch.cat([logd[:, :, None], dl], 2)  # [N, Q, 5, T]
+    n = w.sum(-1).clamp(min=1.0)
+    wd = w[:, :, None]
+    mean = (stacked * wd).sum(-1) / n[..., None]
+    centred = (stacked - mean[..., None]) * wd
+    var = centred[:, :, 0].pow(2).sum(-1) / n
+    return centred[:, :, 0], var, centred[:, :, 1:].transpose(1, 2)
 
 
 def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
@@ -330,20 +344,28 @@ def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     [N, 4] on the pairs most rigid at the start: each pair's centred log-lengths are the
     residuals, weighted by 1 / (var + eps), so a step has the gradient of the objective and
     converges fast where the links are exactly rigid; a step is taken where it lowers the full
-    objective. The residuals' derivatives are exact (the map's, in closed form).
-    -> (theta [N, 4], objective [N])."""
+    objective. The residuals' derivatives are exact (the map's, in closed form), and only the
+    chosen pairs are taken. -> (theta [N, 4], objective [N])."""
     score = pair_scores(theta[:, None], e)[:, 0]
     count = torch.isfinite(score).sum(-1)
     q = (count.to(theta.dtype) * TRIM).ceil().clamp(min=1).long()
     kth = torch.sort(score, -1).values.gather(1, (q - 1)[:, None])
-    chosen = ((score <= kth) & torch.isfinite(score)).to(theta.dtype)  # [N, P]
+    chosen = (score <= kth) & torch.isfinite(score)  # [N, P]
+    # the chosen pairs first (stable order), as few columns as the most any row has
+    width = max(int(chosen.sum(-1).max()), 1)
+    order = torch.argsort((~chosen).to(torch.int8), dim=1, stable=True)[:, :width]
+    ci, cj = e.i.gather(1, order), e.j.gather(1, order)
+    cw = e.w.gather(1, order[..., None].expand(-1, -1, e.w.shape[2]))
+    picked = chosen.gather(1, order).to(theta.dtype)  # [N, Q]
+    cw = cw * picked[..., None]
+    frames = cw.sum(-1).clamp(min=1.0)
     best = objective(theta[:, None], e)[:, 0]
     eye = torch.eye(4, dtype=theta.dtype, device=theta.device)
     damping = torch.full_like(best, 1e-3)
     done = ~torch.isfinite(best)
     for _ in range(NEWTON):
-        res, var, jac = centred_logs(theta, e)  # [N, P, T], [N, P], [N, 4, P, T]
-        weight = chosen / (var + EPS_VAR) / e.n / chosen.sum(-1, keepdim=True)
+        res, var, jac = centred_logs(theta, e, ci, cj, cw)  # [N, Q, T], [N, Q], [N, 4, Q, T]
+        weight = picked / (var + EPS_VAR) / frames / picked.sum(-1, keepdim=True)
         jw = jac * weight[:, None, :, None]
         normal = torch.einsum("nipt,njpt->nij", jw, jac) + PULL * eye
         grad = torch.einsum("nipt,npt->ni", jw, res) + PULL * theta
@@ -394,7 +416,7 @@ def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Ten
 def _search(ends: Ends) -> torch.Tensor:
     """search() on the pair ends of the scenes that need it."""
     b = ends.i.shape[0]
-    x = ends.x
+    x = ends.x0
     rows = torch.arange(b, device=x.device)
     starts = torch.cat([tilt_grid(x)[None].expand(b, -1, -1), conic_starts(ends)], 1)
     affine = starts[rows, objective(starts, ends).argmin(1)]  # [B, 4]
