@@ -303,34 +303,52 @@ def conic_starts(e: Ends, n: int = CONICS) -> torch.Tensor:
     return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
 
 
-def centred_logs(theta: torch.Tensor, e: Ends, i: torch.Tensor, j: torch.Tensor, w: torch.Tensor):
-    """The residuals of `refine` at theta [N, 4] on the pairs (i, j) [N, Q], frames w [N, Q, T]:
-    (log d_ij(t) minus its mean over the frames seen, 0 where unseen [N, Q, T]; var [N, Q];
-    their derivatives in theta [N, 4, Q, T], in closed form)."""
-    z0, z1, y0, y1, _ = (v[:, :, 0] for v in _keypoint_map(theta[:, None], e))  # [N, K, T]
-    s11, s12, s22, r, s = (m[:, None, None] for m in _shape(theta))
-    a, b = theta[:, 0, None, None], theta[:, 1, None, None]
-    # dS/da = s a I + h a A + s diag(1, -1), dS/db = s b I + h b A + s [[0, 1], [1, 0]] for
-    # A = [[a, b], [b, -a]], s = sinh(r) / r, h = s'(r) / r; dz/dp_k = -z y_k
+def _pair_points(e: Ends, i: torch.Tensor, j: torch.Tensor):
+    """The coordinates of the pairs' ends (i, j) [N, Q]: (xi0, xi1, xj0, xj1), each [N, Q, T]."""
+    n, k = e.x0.shape[:2]
+    flat = torch.stack([e.x0[:, :, 0], e.x1[:, :, 0]], 2).reshape(n * k, -1)  # [N K, 2 T]
+    base = (torch.arange(n, device=i.device) * k)[:, None]
+    xi = flat.index_select(0, (base + i).flatten()).view(n, i.shape[1], 2, -1)
+    xj = flat.index_select(0, (base + j).flatten()).view(n, i.shape[1], 2, -1)
+    return xi[:, :, 0], xi[:, :, 1], xj[:, :, 0], xj[:, :, 1]
+
+
+def centred_logs(theta: torch.Tensor, points, w: torch.Tensor):
+    """The residuals of `refine` at theta [N, 4] on pairs whose ends are `points`
+    (`_pair_points`), frames w [N, Q, T]: (log d_ij(t) minus its mean over the frames seen, 0
+    where unseen [N, Q, T]; var [N, Q]; their derivatives in theta [N, 4, Q, T], in closed
+    form)."""
+    xi0, xi1, xj0, xj1 = points
+    e = (slice(None), None, None)
+    a, b, p1, p2 = (theta[(*e, c)] for c in range(4))
+    ri = 1.0 / (1.0 + p1 * xi0 + p2 * xi1)
+    rj = 1.0 / (1.0 + p1 * xj0 + p2 * xj1)
+    yi0, yi1, yj0, yj1 = xi0 * ri, xi1 * ri, xj0 * rj, xj1 * rj  # y = x / (1 + p . x)
+    u0, u1 = yi0 - yj0, yi1 - yj1  # R(x_i) - R(x_j) = S u
+    s11, s12, s22 = _shape(theta)[:3]
+    m11, m12, m22 = (z[e] for z in (s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22))
+    g0, g1 = m11 * u0 + m12 * u1, m12 * u0 + m22 * u1  # M u, M = S^2
+    inv = 1.0 / (u0 * g0 + u1 * g1 + 1e-24)
+    logd = -0.5 * inv.log()
+    # p: du/dp_k = -(y_i y_ik - y_j y_jk), d log d = (M u . du) / d^2
+    dp1 = -(g0 * (yi0 * yi0 - yj0 * yj0) + g1 * (yi1 * yi0 - yj1 * yj0)) * inv
+    dp2 = -(g0 * (yi0 * yi1 - yj0 * yj1) + g1 * (yi1 * yi1 - yj1 * yj1)) * inv
+    # (a, b): M = cosh(2r) I + f A, A = [[a, b], [b, -a]], f = sinh(2r) / r, h = f'(r) / r
+    r = (theta[:, 0] ** 2 + theta[:, 1] ** 2).sqrt()
     small = r < 1e-3
     rs = torch.where(small, torch.ones_like(r), r)
-    h = torch.where(small, 1.0 / 3.0 + r**2 / 30.0, (rs * torch.cosh(rs) - torch.sinh(rs)) / rs**3)
-    ay0, ay1 = a * y0 + b * y1, b * y0 - a * y1  # A y
-    fields = torch.stack(
-        [
-            z0, z1,
-            s * a * y0 + h * a * ay0 + s * y0, s * a * y1 + h * a * ay1 - s * y1,  # dz/da
-            s * b * y0 + h * b * ay0 + s * y1, s * b * y1 + h * b * ay1 + s * y0,  # dz/db
-            -z0 * y0, -z1 * y0, -z0 * y1, -z1 * y1,  # dz/dp1, dz/dp2
-        ],
-        2,
-    )  # fmt: skip
-    v = at_pairs(fields, e, i, j)  # [N, Q, 10, T]
-    inv = 1.0 / (v[:, :, 0] ** 2 + v[:, :, 1] ** 2 + 1e-24)
-    logd = -0.5 * inv.log()
-    dv = v[:, :, 2:].unflatten(2, (4, 2))  # [N, Q, 4, 2, T]
-    dl = (dv[:, :, :, 0] * v[:, :, None, 0] + dv[:, :, :, 1] * v[:, :, None, 1]) * inv[:, :, None]
-    stacked = torch.cat([logd[:, :, None], dl], 2)  # [N, Q, 5, T]
+    f = torch.where(small, 2.0 + (4.0 / 3.0) * r**2, torch.sinh(2 * rs) / rs)
+    h = torch.where(
+        small,
+        8.0 / 3.0 + (16.0 / 15.0) * r**2,
+        (2 * rs * torch.cosh(2 * rs) - torch.sinh(2 * rs)) / rs**3,
+    )
+    f, h = f[e], h[e]
+    qi, qd, qo = u0 * u0 + u1 * u1, u0 * u0 - u1 * u1, 2 * u0 * u1
+    qa = a * qd + b * qo  # u^T A u
+    da = (f * a * qi + 0.5 * h * a * qa + 0.5 * f * qd) * inv
+    db = (f * b * qi + 0.5 * h * b * qa + 0.5 * f * qo) * inv
+    stacked = torch.stack([logd, da, db, dp1, dp2], 2)  # [N, Q, 5, T]
     n = w.sum(-1).clamp(min=1.0)
     wd = w[:, :, None]
     mean = (stacked * wd).sum(-1) / n[..., None]
@@ -359,12 +377,13 @@ def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     picked = chosen.gather(1, order).to(theta.dtype)  # [N, Q]
     cw = cw * picked[..., None]
     frames = cw.sum(-1).clamp(min=1.0)
+    points = _pair_points(e, ci, cj)
     best = objective(theta[:, None], e)[:, 0]
     eye = torch.eye(4, dtype=theta.dtype, device=theta.device)
     damping = torch.full_like(best, 1e-3)
     done = ~torch.isfinite(best)
     for _ in range(NEWTON):
-        res, var, jac = centred_logs(theta, e, ci, cj, cw)  # [N, Q, T], [N, Q], [N, 4, Q, T]
+        res, var, jac = centred_logs(theta, points, cw)  # [N, Q, T], [N, Q], [N, 4, Q, T]
         weight = picked / (var + EPS_VAR) / frames / picked.sum(-1, keepdim=True)
         jw = jac * weight[:, None, :, None]
         normal = torch.einsum("nipt,njpt->nij", jw, jac) + PULL * eye
