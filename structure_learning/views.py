@@ -362,8 +362,9 @@ def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     [N, 4] on the pairs most rigid at the start: each pair's centred log-lengths are the
     residuals, weighted by 1 / (var + eps), so a step has the gradient of the objective and
     converges fast where the links are exactly rigid; a step is taken where it lowers the full
-    objective. The residuals' derivatives are exact (the map's, in closed form), and only the
-    chosen pairs are taken. -> (theta [N, 4], objective [N])."""
+    objective. The residuals' derivatives are exact (the map's, in closed form), only the
+    chosen pairs are taken, and a row stops where a step gains less than 1e-3 nats or where its
+    damping has grown past 1 (steps kept failing). -> (theta [N, 4], objective [N])."""
     score = pair_scores(theta[:, None], e)[:, 0]
     count = torch.isfinite(score).sum(-1)
     q = (count.to(theta.dtype) * TRIM).ceil().clamp(min=1).long()
@@ -378,31 +379,42 @@ def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     cw = cw * picked[..., None]
     frames = cw.sum(-1).clamp(min=1.0)
     points = _pair_points(e, ci, cj)
+    theta = theta.clone()
     best = objective(theta[:, None], e)[:, 0]
     eye = torch.eye(4, dtype=theta.dtype, device=theta.device)
     damping = torch.full_like(best, 1e-3)
-    done = ~torch.isfinite(best)
+    # a row stops where it is done, so its answer does not depend on the other rows: the rows
+    # still running, and their share of everything (taken again when one stops)
+    act = torch.isfinite(best).nonzero().squeeze(1)
+    sub = None
     for _ in range(NEWTON):
-        res, var, jac = centred_logs(theta, points, cw)  # [N, Q, T], [N, Q], [N, 4, Q, T]
-        weight = picked / (var + EPS_VAR) / frames / picked.sum(-1, keepdim=True)
+        if len(act) == 0:
+            break
+        if sub is None:
+            sub = (e.take(act), tuple(z[act] for z in points), cw[act], picked[act], frames[act])
+        se, spoints, scw, spicked, sframes = sub
+        th, bst, dmp = theta[act], best[act], damping[act]
+        res, var, jac = centred_logs(th, spoints, scw)  # [N, Q, T], [N, Q], [N, 4, Q, T]
+        weight = spicked / (var + EPS_VAR) / sframes / spicked.sum(-1, keepdim=True)
         jw = jac * weight[:, None, :, None]
         normal = torch.einsum("nipt,njpt->nij", jw, jac) + PULL * eye
-        grad = torch.einsum("nipt,npt->ni", jw, res) + PULL * theta
-        damped = normal + damping[:, None, None] * torch.diag_embed(normal.diagonal(0, 1, 2))
+        grad = torch.einsum("nipt,npt->ni", jw, res) + PULL * th
+        damped = normal + dmp[:, None, None] * torch.diag_embed(normal.diagonal(0, 1, 2))
         ok = torch.isfinite(damped).flatten(1).all(-1) & torch.isfinite(grad).all(-1)
         damped = torch.where(ok[:, None, None], damped, eye.expand_as(damped))
         step = -torch.linalg.solve(damped, torch.where(ok[:, None], grad, 0.0)[..., None])[..., 0]
-        cand = theta + step.clamp(-0.3, 0.3)
-        value = objective(cand[:, None], e)[:, 0]
-        better = (value < best - 1e-9) & ok
-        theta = torch.where(better[:, None], cand, theta)
-        gain = torch.where(better, best - value, torch.zeros_like(best))
-        best = torch.where(better, value, best)
-        damping = torch.where(better, damping / 10, damping * 10).clamp(1e-9, 1e9)
+        cand = th + step.clamp(-0.3, 0.3)
+        value = objective(cand[:, None], se)[:, 0]
+        better = (value < bst - 1e-9) & ok
+        theta[act] = torch.where(better[:, None], cand, th)
+        gain = torch.where(better, bst - value, torch.zeros_like(bst))
+        best[act] = torch.where(better, value, bst)
+        dmp = torch.where(better, dmp / 10, dmp * 10).clamp(1e-9, 1e9)
+        damping[act] = dmp
         # done where a step gains (almost) nothing, or where none has been found for a while
-        done = done | (better & (gain < 1e-3)) | (damping > 1.0)
-        if bool(done.all()):
-            break
+        stop = (better & (gain < 1e-3)) | (dmp > 1.0)
+        if bool(stop.any()):
+            act, sub = act[~stop], None
     return theta, best
 
 
