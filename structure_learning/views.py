@@ -16,11 +16,11 @@ each keypoint with its nearest partners, plus a small pull towards the identity.
 the identity, a grid of tilted views and the ellipses that single pairs' image vectors trace
 (through an affine view a rigid link's vector stays on one centred ellipse, whose shape is the
 view's), adds tilts of the horizon to the best of these, and refines the best two by
-Gauss-Newton steps on the rigid pairs' log lengths (finite differences, every scene of a batch
-at once, no autograd). A frontal view
-stays as it is, since the identity already makes the links rigid; a scene whose links barely
-turn gives the search no preference, and the pull keeps it at the identity. Under noise the
-best map of a frontal scene fits some of the noise, so a map is used only where it gains MARGIN
+Gauss-Newton steps on the rigid pairs' log lengths (derivatives in closed form, every scene of
+a batch at once, no autograd; each candidate map is evaluated on the K keypoints, an affine one
+as a single matrix product on the pairs' image vectors). A frontal view stays as it is, since
+the identity already makes the links rigid; a scene whose links barely turn gives the search no
+preference, and the pull keeps it at the identity. Under noise the best map of a frontal scene fits some of the noise, so a map is used only where it gains MARGIN
 nats of the objective over the identity, or makes the rigid pairs rigid to the floor.
 """
 
@@ -40,7 +40,6 @@ MIN_DENOM = 0.4  # 1 + p . x stays above this on every seen point (the horizon o
 CONICS = 8  # starts from the pairs whose vectors fit one ellipse best
 REFINED = 2  # starts refined side by side
 NEWTON = 10  # Gauss-Newton steps
-STEP = 1e-6  # finite-difference step in theta (float64)
 MARGIN = 0.25  # nats of the objective a map must gain over the identity to be used
 BLOCK = 2**18  # numbers per temporary of the candidates' evaluation (2 MiB in float64)
 RIGID = 1.001  # a scene whose rigid quarter has var(log d) below (RIGID - 1) * EPS_VAR stays
@@ -137,7 +136,9 @@ def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs) -> Ends:
     u = x[rows, i] - x[rows, j]  # [B, P, T, 2]
     quad = torch.stack([u[..., 0] ** 2, 2 * u[..., 0] * u[..., 1], u[..., 1] ** 2], 1)
     x0, x1 = x[:, :, None, :, 0].contiguous(), x[:, :, None, :, 1].contiguous()
-    return Ends(i, j, w, count.clamp(min=1.0), count >= 3, quad.flatten(2), x0, x1, seen[:, :, None])
+    return Ends(
+        i, j, w, count.clamp(min=1.0), count >= 3, quad.flatten(2), x0, x1, seen[:, :, None]
+    )
 
 
 def at_pairs(z: torch.Tensor, e: Ends, i=None, j=None) -> torch.Tensor:
@@ -159,6 +160,13 @@ def _shape(theta: torch.Tensor):
     c = torch.cosh(r)
     s = torch.where(r > 1e-12, torch.sinh(r) / r.clamp(min=1e-12), torch.ones_like(r))
     return c + s * a, s * b, c - s * a, r, s
+
+
+def metric(theta: torch.Tensor):
+    """M = S^T S (= S^2) of theta [..., 4]: (m11, m12, m22), each [...]; the squared length of
+    R(x_i) - R(x_j) is u^T M u, u = x_i / (1 + p . x_i) - x_j / (1 + p . x_j)."""
+    s11, s12, s22 = _shape(theta)[:3]
+    return s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22
 
 
 def _affine(theta: torch.Tensor) -> bool:
@@ -210,9 +218,7 @@ def _pair_scores(theta: torch.Tensor, e: Ends):
     b, c = theta.shape[:2]
     p, t = e.w.shape[1:]
     if _affine(theta):
-        s11, s12, s22 = _shape(theta)[:3]
-        m = torch.stack([s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22], -1)
-        d2 = torch.bmm(m, e.quad).view(b, c, p, t)
+        d2 = torch.bmm(torch.stack(metric(theta), -1), e.quad).view(b, c, p, t)
         var = _variance(0.5 * (d2 + 1e-24).log(), e.w[:, None], e.n[:, None])  # [B, C, P]
         ok = torch.ones(b, c, dtype=torch.bool, device=theta.device)
     else:
@@ -319,14 +325,13 @@ def centred_logs(theta: torch.Tensor, points, w: torch.Tensor):
     where unseen [N, Q, T]; var [N, Q]; their derivatives in theta [N, 4, Q, T], in closed
     form)."""
     xi0, xi1, xj0, xj1 = points
-    e = (slice(None), None, None)
-    a, b, p1, p2 = (theta[(*e, c)] for c in range(4))
+    col = (slice(None), None, None)  # [N] -> [N, 1, 1]
+    a, b, p1, p2 = (theta[(*col, c)] for c in range(4))
     ri = 1.0 / (1.0 + p1 * xi0 + p2 * xi1)
     rj = 1.0 / (1.0 + p1 * xj0 + p2 * xj1)
     yi0, yi1, yj0, yj1 = xi0 * ri, xi1 * ri, xj0 * rj, xj1 * rj  # y = x / (1 + p . x)
     u0, u1 = yi0 - yj0, yi1 - yj1  # R(x_i) - R(x_j) = S u
-    s11, s12, s22 = _shape(theta)[:3]
-    m11, m12, m22 = (z[e] for z in (s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22))
+    m11, m12, m22 = (m[col] for m in metric(theta))
     g0, g1 = m11 * u0 + m12 * u1, m12 * u0 + m22 * u1  # M u, M = S^2
     inv = 1.0 / (u0 * g0 + u1 * g1 + 1e-24)
     logd = -0.5 * inv.log()
@@ -343,7 +348,7 @@ def centred_logs(theta: torch.Tensor, points, w: torch.Tensor):
         8.0 / 3.0 + (16.0 / 15.0) * r**2,
         (2 * rs * torch.cosh(2 * rs) - torch.sinh(2 * rs)) / rs**3,
     )
-    f, h = f[e], h[e]
+    f, h = f[col], h[col]
     qi, qd, qo = u0 * u0 + u1 * u1, u0 * u0 - u1 * u1, 2 * u0 * u1
     qa = a * qd + b * qo  # u^T A u
     da = (f * a * qi + 0.5 * h * a * qa + 0.5 * f * qd) * inv
