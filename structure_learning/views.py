@@ -309,7 +309,7 @@ def conic_starts(e: Ends, n: int = CONICS) -> torch.Tensor:
     return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
 
 
-def _pair_points(e: Ends, i: torch.Tensor, j: torch.Tensor):
+def pair_points(e: Ends, i: torch.Tensor, j: torch.Tensor):
     """The coordinates of the pairs' ends (i, j) [N, Q]: (xi0, xi1, xj0, xj1), each [N, Q, T]."""
     n, k = e.x0.shape[:2]
     flat = torch.stack([e.x0[:, :, 0], e.x1[:, :, 0]], 2).reshape(n * k, -1)  # [N K, 2 T]
@@ -321,7 +321,7 @@ def _pair_points(e: Ends, i: torch.Tensor, j: torch.Tensor):
 
 def centred_logs(theta: torch.Tensor, points, w: torch.Tensor):
     """The residuals of `refine` at theta [N, 4] on pairs whose ends are `points`
-    (`_pair_points`), frames w [N, Q, T]: (log d_ij(t) minus its mean over the frames seen, 0
+    (`pair_points`), frames w [N, Q, T]: (log d_ij(t) minus its mean over the frames seen, 0
     where unseen [N, Q, T]; var [N, Q]; their derivatives in theta [N, 4, Q, T], in closed
     form)."""
     xi0, xi1, xj0, xj1 = points
@@ -383,7 +383,7 @@ def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     picked = chosen.gather(1, order).to(theta.dtype)  # [N, Q]
     cw = cw * picked[..., None]
     frames = cw.sum(-1).clamp(min=1.0)
-    points = _pair_points(e, ci, cj)
+    points = pair_points(e, ci, cj)
     theta = theta.clone()
     best = objective(theta[:, None], e)[:, 0]
     eye = torch.eye(4, dtype=theta.dtype, device=theta.device)

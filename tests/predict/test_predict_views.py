@@ -72,6 +72,43 @@ def test_a_frontal_view_is_left_as_it_is():
     np.testing.assert_allclose(y, expected, atol=1e-9)
 
 
+def _search_batch(seeds, tilt=45.0, perspective=0.25):
+    """Tilted camera views of chains, as `views.search` reads them: (x, seen, mask)."""
+    images = []
+    for n, seed in enumerate(seeds):
+        x = chain(4, t=100, seed=seed)
+        view = camera.CameraView(tilt=tilt, azimuth=40.0 * n, perspective=perspective)
+        centre, extent = camera.scene_frame(x)
+        images.append(camera.project(x, view, centre, extent).swapaxes(0, 1))
+    kp = torch.from_numpy(np.stack(images))
+    mask = torch.ones(kp.shape[:2], dtype=torch.bool)
+    return (*views.normalised(kp, mask), mask)
+
+
+def test_the_refine_steps_use_the_maps_exact_derivatives():
+    x, seen, mask = _search_batch([5, 6])
+    ends = views.pair_ends(x[:, :, ::4], seen[:, :, ::4], views.near_pairs(x, seen, mask))
+    points = views.pair_points(ends, ends.i, ends.j)
+    theta = torch.tensor([[0.2, -0.1, 0.05, -0.08], [0.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+    _, _, jac = views.centred_logs(theta, points, ends.w)
+    for c in range(4):
+        step = torch.zeros_like(theta)
+        step[:, c] = 1e-6
+        up = views.centred_logs(theta + step, points, ends.w)[0]
+        down = views.centred_logs(theta - step, points, ends.w)[0]
+        np.testing.assert_allclose(jac[:, c], (up - down) / 2e-6, atol=1e-6)
+
+
+def test_a_scenes_map_does_not_depend_on_its_batch():
+    x, seen, mask = _search_batch([7, 8, 9])
+    together = views.search(x, seen, mask)
+    assert together.abs().max() > 0.05  # tilted views: the maps are not the identity
+    for n in range(3):
+        alone = views.search(x[n : n + 1], seen[n : n + 1], mask[n : n + 1])
+        np.testing.assert_allclose(alone[0], together[n], atol=1e-12)
+    assert torch.equal(views.search(x, seen, mask), together)  # the same input, the same map
+
+
 def test_the_default_model_finds_the_links_of_a_tilted_view():
     x = chain(4, t=150, seed=4)
     view = camera.CameraView(tilt=50.0, azimuth=120.0, perspective=0.25)
