@@ -16,17 +16,18 @@ each keypoint with its nearest partners, plus a small pull towards the identity.
 the identity, a grid of tilted views and the ellipses that single pairs' image vectors trace
 (through an affine view a rigid link's vector stays on one centred ellipse, whose shape is the
 view's), adds tilts of the horizon to the best of these, and refines the best two by
-Gauss-Newton steps on the rigid pairs' log lengths (finite differences, every scene of a batch
-at once, no autograd). A frontal view
-stays as it is, since the identity already makes the links rigid; a scene whose links barely
-turn gives the search no preference, and the pull keeps it at the identity. Under noise the
-best map of a frontal scene fits some of the noise, so a map is used only where it gains MARGIN
+Gauss-Newton steps on the rigid pairs' log lengths (derivatives in closed form, every scene of
+a batch at once, no autograd; each candidate map is evaluated on the K keypoints, an affine one
+as a single matrix product on the pairs' image vectors). A frontal view stays as it is, since
+the identity already makes the links rigid; a scene whose links barely turn gives the search no
+preference, and the pull keeps it at the identity. Under noise the best map of a frontal scene fits some of the noise, so a map is used only where it gains MARGIN
 nats of the objective over the identity, or makes the rigid pairs rigid to the floor.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import torch
 
@@ -39,8 +40,8 @@ MIN_DENOM = 0.4  # 1 + p . x stays above this on every seen point (the horizon o
 CONICS = 8  # starts from the pairs whose vectors fit one ellipse best
 REFINED = 2  # starts refined side by side
 NEWTON = 10  # Gauss-Newton steps
-STEP = 1e-6  # finite-difference step in theta (float64)
 MARGIN = 0.25  # nats of the objective a map must gain over the identity to be used
+BLOCK = 2**18  # numbers per temporary of the candidates' evaluation (2 MiB in float64)
 RIGID = 1.001  # a scene whose rigid quarter has var(log d) below (RIGID - 1) * EPS_VAR stays
 
 
@@ -105,60 +106,148 @@ def near_pairs(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor, m: int =
     return order // k, order % k, ok
 
 
-def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs):
-    """The search's view of a batch: (i, j [B, P] the pairs of `near_pairs`, w [B, P, T] both
-    ends seen, x [B, K, T, 2], seen [B, K, T])."""
+class Ends(NamedTuple):
+    """The search's view of a batch (`pair_ends`): the pairs, the frames where both ends are
+    seen, and the keypoints one coordinate per tensor (a candidate map is evaluated component
+    by component, on the K keypoints, and only then taken to the pairs)."""
+
+    i: torch.Tensor  # [B, P] first end (index into K)
+    j: torch.Tensor  # [B, P] second end
+    w: torch.Tensor  # [B, P, T] 1.0 where both ends are seen (and the pair is one), else 0.0
+    n: torch.Tensor  # [B, P] frames with both ends seen, at least 1
+    enough: torch.Tensor  # [B, P] bool: at least 3 frames seen
+    quad: torch.Tensor  # [B, 3, P * T] u0^2, 2 u0 u1, u1^2 of the image vector u = x_i - x_j
+    x0: torch.Tensor  # [B, K, 1, T] the keypoints' coordinates in the frames read (0 unseen)
+    x1: torch.Tensor
+    seen: torch.Tensor  # [B, K, 1, T]
+
+    def take(self, index: torch.Tensor) -> Ends:
+        """The ends of the scenes `index` (a subset, or scenes repeated)."""
+        return Ends(*(z[index] for z in self))
+
+
+def pair_ends(x: torch.Tensor, seen: torch.Tensor, pairs) -> Ends:
+    """The search's view of a batch: pairs (i, j, valid) from `near_pairs`, x [B, K, T, 2] and
+    seen [B, K, T] the frames read."""
     i, j, ok = pairs
     rows = torch.arange(x.shape[0], device=x.device)[:, None]
-    w = seen[rows, i] & seen[rows, j] & ok[..., None]
-    return i, j, w, x, seen
+    w = (seen[rows, i] & seen[rows, j] & ok[..., None]).to(x.dtype)
+    count = w.sum(-1)
+    u = x[rows, i] - x[rows, j]  # [B, P, T, 2]
+    quad = torch.stack([u[..., 0] ** 2, 2 * u[..., 0] * u[..., 1], u[..., 1] ** 2], 1)
+    x0, x1 = x[:, :, None, :, 0].contiguous(), x[:, :, None, :, 1].contiguous()
+    return Ends(
+        i, j, w, count.clamp(min=1.0), count >= 3, quad.flatten(2), x0, x1, seen[:, :, None]
+    )
 
 
-def pair_vectors(theta: torch.Tensor, ends) -> torch.Tensor:
-    """R(x_i) - R(x_j) of every pair under each candidate theta [B, C, 4]: [B, C, P, T, 2]
-    (the map applied to the K keypoints once, then the pairs gathered)."""
-    i, j, _, x, _ = ends
-    y = apply(theta, x[:, None])  # [B, C, K, T, 2]
-    shape = (-1, y.shape[1], -1, y.shape[3], y.shape[4])
-    yi = torch.gather(y, 2, i[:, None, :, None, None].expand(shape))
-    yj = torch.gather(y, 2, j[:, None, :, None, None].expand(shape))
-    return yi - yj
+def at_pairs(z: torch.Tensor, e: Ends, i=None, j=None) -> torch.Tensor:
+    """z [B, K, ...] -> z_i - z_j [B, P, ...] for the pairs (i, j) [B, P] (default: e's)."""
+    i = e.i if i is None else i
+    j = e.j if j is None else j
+    b, k = z.shape[:2]
+    flat = z.reshape(b * k, -1)
+    base = (torch.arange(b, device=z.device) * k)[:, None]
+    zi = flat.index_select(0, (base + i).flatten())
+    zj = flat.index_select(0, (base + j).flatten())
+    return (zi - zj).view(b, i.shape[1], *z.shape[2:])
 
 
-def pair_scores(theta: torch.Tensor, ends) -> torch.Tensor:
+def _shape(theta: torch.Tensor):
+    """S = expm([[a, b], [b, -a]]) of theta [..., 4]: (s11, s12, s22, r, sinh(r) / r)."""
+    a, b = theta[..., 0], theta[..., 1]
+    r = (a**2 + b**2).sqrt()
+    c = torch.cosh(r)
+    s = torch.where(r > 1e-12, torch.sinh(r) / r.clamp(min=1e-12), torch.ones_like(r))
+    return c + s * a, s * b, c - s * a, r, s
+
+
+def metric(theta: torch.Tensor):
+    """M = S^T S (= S^2) of theta [..., 4]: (m11, m12, m22), each [...]; the squared length of
+    R(x_i) - R(x_j) is u^T M u, u = x_i / (1 + p . x_i) - x_j / (1 + p . x_j)."""
+    s11, s12, s22 = _shape(theta)[:3]
+    return s11 * s11 + s12 * s12, s12 * (s11 + s22), s12 * s12 + s22 * s22
+
+
+def _affine(theta: torch.Tensor) -> bool:
+    return not bool(theta[..., 2:].any())
+
+
+def _keypoint_map(theta: torch.Tensor, e: Ends):
+    """R(x) of every keypoint under each candidate theta [B, C, 4]: (z0, z1, y0, y1, denom),
+    each [B, K, C, T]; y = x / (1 + p . x), z = S y."""
+    p1, p2 = theta[:, None, :, 2, None], theta[:, None, :, 3, None]  # [B, 1, C, 1]
+    s11, s12, s22 = (m[:, None, :, None] for m in _shape(theta)[:3])
+    denom = 1.0 + p1 * e.x0 + p2 * e.x1
+    y0, y1 = e.x0 / denom, e.x1 / denom
+    return s11 * y0 + s12 * y1, s12 * y0 + s22 * y1, y0, y1, denom
+
+
+def _horizon(denom: torch.Tensor, e: Ends) -> torch.Tensor:
+    """denom [B, K, C, T] -> [B, C]: 1 + p . x >= MIN_DENOM at every seen point."""
+    low = torch.where(e.seen, denom, math.inf).amin(3).amin(1)
+    return low >= MIN_DENOM
+
+
+def _variance(logd: torch.Tensor, w: torch.Tensor, n: torch.Tensor) -> torch.Tensor:
+    """The variance over the last axis (frames) where w is 1: logd [..., T] -> [...]."""
+    mean = (logd * w).sum(-1) / n
+    centred = (logd - mean[..., None]) * w
+    return (centred * centred).sum(-1) / n
+
+
+def pair_scores(theta: torch.Tensor, e: Ends, horizon: bool = False):
     """log(var_t log d + eps) of every pair under each candidate: theta [B, C, 4] -> [B, C, P]
-    (inf where a pair has fewer than 3 frames seen)."""
-    w = ends[2]
-    v = pair_vectors(theta, ends)  # [B, C, P, T, 2]
-    wd = w.to(v.dtype)[:, None]
-    logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
-    n = wd.sum(-1)
-    mean = (logd * wd).sum(-1) / n.clamp(min=1.0)
-    var = ((logd - mean[..., None]) ** 2 * wd).sum(-1) / n.clamp(min=1.0)
-    score = (var + EPS_VAR).log()
-    return torch.where((n >= 3).expand_as(score), score, torch.full_like(score, math.inf))
+    (inf where a pair has fewer than 3 frames seen); with horizon, also `_horizon` [B, C].
+    Affine candidates (p = 0) are one small matrix product on the image vectors' squares.
+    The candidates go in blocks of at most BLOCK numbers per temporary (fresh large buffers
+    cost the allocator more than the arithmetic)."""
+    b, c = theta.shape[:2]
+    p, t = e.w.shape[1:]
+    per = b * p * t * (1 if _affine(theta) else 2)
+    step = max(1, BLOCK // max(per, 1))
+    if step >= c:
+        score, ok = _pair_scores(theta, e)
+    else:
+        parts = [_pair_scores(theta[:, k : k + step], e) for k in range(0, c, step)]
+        score, ok = torch.cat([z[0] for z in parts], 1), torch.cat([z[1] for z in parts], 1)
+    return (score, ok) if horizon else score
 
 
-def _horizon_ok(theta: torch.Tensor, x: torch.Tensor, seen: torch.Tensor) -> torch.Tensor:
-    """[B, C]: 1 + p . x >= MIN_DENOM at every seen point."""
-    px = torch.einsum("bcd,bktd->bckt", theta[..., 2:], x)
-    low = torch.where(seen[:, None], px, torch.full_like(px, math.inf)).amin((2, 3))
-    return 1.0 + low >= MIN_DENOM
+def _pair_scores(theta: torch.Tensor, e: Ends):
+    b, c = theta.shape[:2]
+    p, t = e.w.shape[1:]
+    if _affine(theta):
+        d2 = torch.bmm(torch.stack(metric(theta), -1), e.quad).view(b, c, p, t)
+        var = _variance(0.5 * (d2 + 1e-24).log(), e.w[:, None], e.n[:, None])  # [B, C, P]
+        ok = torch.ones(b, c, dtype=torch.bool, device=theta.device)
+    else:
+        z0, z1, _, _, denom = _keypoint_map(theta, e)
+        v = at_pairs(torch.stack([z0, z1], 2), e)  # [B, P, 2, C, T]
+        d2 = v[:, :, 0] ** 2 + v[:, :, 1] ** 2
+        var = _variance(0.5 * (d2 + 1e-24).log(), e.w[:, :, None], e.n[..., None]).transpose(1, 2)
+        ok = _horizon(denom, e)
+    score = torch.where(e.enough[:, None], (var + EPS_VAR).log(), math.inf)
+    return score, ok
 
 
-def objective(theta: torch.Tensor, ends) -> torch.Tensor:
-    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs, plus
-    the pull; inf where the horizon crosses the scene. ends: `pair_ends`."""
-    x, seen = ends[3], ends[4]
-    score = pair_scores(theta, ends)
-    count = torch.isfinite(score).sum(-1)  # [B, C]
-    q = (count.to(x.dtype) * TRIM).ceil().clamp(min=1)
+def trimmed(score: torch.Tensor) -> torch.Tensor:
+    """[..., P] pair scores -> [...]: the mean of the lowest quarter of the finite ones (nan
+    where none is)."""
+    count = torch.isfinite(score).sum(-1)
+    q = (count.to(score.dtype) * TRIM).ceil().clamp(min=1)
     top = torch.sort(score, -1).values  # ascending, inf last
-    rank = torch.arange(top.shape[-1], device=x.device)
+    rank = torch.arange(top.shape[-1], device=score.device)
     j = torch.where(rank < q[..., None], top, torch.zeros_like(top)).sum(-1) / q
-    ok = count > 0
-    j = j + PULL * theta.pow(2).sum(-1)
-    return torch.where(ok & _horizon_ok(theta, x, seen) & torch.isfinite(j), j, math.inf)
+    return torch.where(count > 0, j, math.nan)
+
+
+def objective(theta: torch.Tensor, e: Ends) -> torch.Tensor:
+    """theta [B, C, 4] -> [B, C]: the mean score of the most rigid quarter of the pairs, plus
+    the pull; inf where the horizon crosses the scene. e: `pair_ends`."""
+    score, ok = pair_scores(theta, e, horizon=True)
+    j = trimmed(score) + PULL * theta.pow(2).sum(-1)
+    return torch.where(ok & torch.isfinite(j), j, math.inf)
 
 
 def _grid(rows: list[list[float]], like: torch.Tensor) -> torch.Tensor:
@@ -185,16 +274,14 @@ def horizon_grid(like: torch.Tensor) -> torch.Tensor:
     return _grid(rows, like)
 
 
-def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
+def conic_starts(e: Ends, n: int = CONICS) -> torch.Tensor:
     """[B, n, 4]: the affine views that the pairs fitting one centred ellipse best ask for.
 
     Through an affine view a rigid link's vector v(t) stays on v^T M v = L^2, M = S^T S for the
     rectifying S, so S = M^(1/2) / det(M)^(1/4) of the least-squares conic through v(t). Pairs
     that barely turn fit any ellipse and are left out."""
-    i, j, w, x, _ = ends
-    rows = torch.arange(x.shape[0], device=x.device)[:, None]
-    v = x[rows, i] - x[rows, j]  # [B, P, T, 2]
-    wd = w.to(v.dtype)
+    v = at_pairs(torch.stack([e.x0[:, :, 0], e.x1[:, :, 0]], -1), e)  # [B, P, T, 2]
+    wd = e.w
     frames = wd.sum(-1)
     scale = ((v.pow(2).sum(-1) * wd).sum(-1) / frames.clamp(min=1.0)).clamp(min=1e-12)
     v = v / scale.sqrt()[..., None, None]
@@ -222,57 +309,117 @@ def conic_starts(ends, n: int = CONICS) -> torch.Tensor:
     return torch.where(torch.isfinite(value)[..., None], theta, torch.zeros_like(theta))
 
 
-def centred_logs(theta: torch.Tensor, ends):
-    """log d_ij(t) minus its mean over the frames seen, 0 where unseen: theta [B, C, 4] ->
-    ([B, C, P, T], var [B, C, P])."""
-    v = pair_vectors(theta, ends)
-    wd = ends[2].to(v.dtype)[:, None]
-    logd = 0.5 * (v.pow(2).sum(-1) + 1e-24).log()
-    n = wd.sum(-1).clamp(min=1.0)
-    centred = (logd - ((logd * wd).sum(-1) / n)[..., None]) * wd
-    return centred, centred.pow(2).sum(-1) / n
+def pair_points(e: Ends, i: torch.Tensor, j: torch.Tensor):
+    """The coordinates of the pairs' ends (i, j) [N, Q]: (xi0, xi1, xj0, xj1), each [N, Q, T]."""
+    n, k = e.x0.shape[:2]
+    flat = torch.stack([e.x0[:, :, 0], e.x1[:, :, 0]], 2).reshape(n * k, -1)  # [N K, 2 T]
+    base = (torch.arange(n, device=i.device) * k)[:, None]
+    xi = flat.index_select(0, (base + i).flatten()).view(n, i.shape[1], 2, -1)
+    xj = flat.index_select(0, (base + j).flatten()).view(n, i.shape[1], 2, -1)
+    return xi[:, :, 0], xi[:, :, 1], xj[:, :, 0], xj[:, :, 1]
 
 
-def refine(theta: torch.Tensor, ends) -> tuple[torch.Tensor, torch.Tensor]:
+def centred_logs(theta: torch.Tensor, points, w: torch.Tensor):
+    """The residuals of `refine` at theta [N, 4] on pairs whose ends are `points`
+    (`pair_points`), frames w [N, Q, T]: (log d_ij(t) minus its mean over the frames seen, 0
+    where unseen [N, Q, T]; var [N, Q]; their derivatives in theta [N, 4, Q, T], in closed
+    form)."""
+    xi0, xi1, xj0, xj1 = points
+    col = (slice(None), None, None)  # [N] -> [N, 1, 1]
+    a, b, p1, p2 = (theta[(*col, c)] for c in range(4))
+    ri = 1.0 / (1.0 + p1 * xi0 + p2 * xi1)
+    rj = 1.0 / (1.0 + p1 * xj0 + p2 * xj1)
+    yi0, yi1, yj0, yj1 = xi0 * ri, xi1 * ri, xj0 * rj, xj1 * rj  # y = x / (1 + p . x)
+    u0, u1 = yi0 - yj0, yi1 - yj1  # R(x_i) - R(x_j) = S u
+    m11, m12, m22 = (m[col] for m in metric(theta))
+    g0, g1 = m11 * u0 + m12 * u1, m12 * u0 + m22 * u1  # M u, M = S^2
+    inv = 1.0 / (u0 * g0 + u1 * g1 + 1e-24)
+    logd = -0.5 * inv.log()
+    # p: du/dp_k = -(y_i y_ik - y_j y_jk), d log d = (M u . du) / d^2
+    dp1 = -(g0 * (yi0 * yi0 - yj0 * yj0) + g1 * (yi1 * yi0 - yj1 * yj0)) * inv
+    dp2 = -(g0 * (yi0 * yi1 - yj0 * yj1) + g1 * (yi1 * yi1 - yj1 * yj1)) * inv
+    # (a, b): M = cosh(2r) I + f A, A = [[a, b], [b, -a]], f = sinh(2r) / r, h = f'(r) / r
+    r = (theta[:, 0] ** 2 + theta[:, 1] ** 2).sqrt()
+    small = r < 1e-3
+    rs = torch.where(small, torch.ones_like(r), r)
+    f = torch.where(small, 2.0 + (4.0 / 3.0) * r**2, torch.sinh(2 * rs) / rs)
+    h = torch.where(
+        small,
+        8.0 / 3.0 + (16.0 / 15.0) * r**2,
+        (2 * rs * torch.cosh(2 * rs) - torch.sinh(2 * rs)) / rs**3,
+    )
+    f, h = f[col], h[col]
+    qi, qd, qo = u0 * u0 + u1 * u1, u0 * u0 - u1 * u1, 2 * u0 * u1
+    qa = a * qd + b * qo  # u^T A u
+    da = (f * a * qi + 0.5 * h * a * qa + 0.5 * f * qd) * inv
+    db = (f * b * qi + 0.5 * h * b * qa + 0.5 * f * qo) * inv
+    stacked = torch.stack([logd, da, db, dp1, dp2], 2)  # [N, Q, 5, T]
+    n = w.sum(-1).clamp(min=1.0)
+    wd = w[:, :, None]
+    mean = (stacked * wd).sum(-1) / n[..., None]
+    centred = (stacked - mean[..., None]) * wd
+    var = centred[:, :, 0].pow(2).sum(-1) / n
+    return centred[:, :, 0], var, centred[:, :, 1:].transpose(1, 2)
+
+
+def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     """Gauss-Newton steps (Levenberg-Marquardt damped, iteratively reweighted) from theta
     [N, 4] on the pairs most rigid at the start: each pair's centred log-lengths are the
     residuals, weighted by 1 / (var + eps), so a step has the gradient of the objective and
     converges fast where the links are exactly rigid; a step is taken where it lowers the full
-    objective. -> (theta [N, 4], objective [N])."""
-    w = ends[2]
-    score = pair_scores(theta[:, None], ends)[:, 0]
+    objective. The residuals' derivatives are exact (the map's, in closed form), only the
+    chosen pairs are taken, and a row stops where a step gains less than 1e-3 nats or where its
+    damping has grown past 1 (steps kept failing). -> (theta [N, 4], objective [N])."""
+    score = pair_scores(theta[:, None], e)[:, 0]
     count = torch.isfinite(score).sum(-1)
     q = (count.to(theta.dtype) * TRIM).ceil().clamp(min=1).long()
     kth = torch.sort(score, -1).values.gather(1, (q - 1)[:, None])
-    chosen = ((score <= kth) & torch.isfinite(score)).to(theta.dtype)  # [N, P]
-    frames = w.to(theta.dtype).sum(-1).clamp(min=1.0)  # [N, P]
-    best = objective(theta[:, None], ends)[:, 0]
+    chosen = (score <= kth) & torch.isfinite(score)  # [N, P]
+    # the chosen pairs first (stable order), as few columns as the most any row has
+    width = max(int(chosen.sum(-1).max()), 1)
+    order = torch.argsort((~chosen).to(torch.int8), dim=1, stable=True)[:, :width]
+    ci, cj = e.i.gather(1, order), e.j.gather(1, order)
+    cw = e.w.gather(1, order[..., None].expand(-1, -1, e.w.shape[2]))
+    picked = chosen.gather(1, order).to(theta.dtype)  # [N, Q]
+    cw = cw * picked[..., None]
+    frames = cw.sum(-1).clamp(min=1.0)
+    points = pair_points(e, ci, cj)
+    theta = theta.clone()
+    best = objective(theta[:, None], e)[:, 0]
     eye = torch.eye(4, dtype=theta.dtype, device=theta.device)
-    probe = torch.cat([torch.zeros_like(eye[:1]), STEP * eye])  # [5, 4]
     damping = torch.full_like(best, 1e-3)
-    done = ~torch.isfinite(best)
+    # a row stops where it is done, so its answer does not depend on the other rows: the rows
+    # still running, and their share of everything (taken again when one stops)
+    act = torch.isfinite(best).nonzero().squeeze(1)
+    sub = None
     for _ in range(NEWTON):
-        res, var = centred_logs(theta[:, None] + probe[None], ends)  # [N, 5, P, T]
-        jac = (res[:, 1:] - res[:, :1]) / STEP  # [N, 4, P, T]
-        weight = chosen / (var[:, 0] + EPS_VAR) / frames / chosen.sum(-1, keepdim=True)
+        if len(act) == 0:
+            break
+        if sub is None:
+            sub = (e.take(act), tuple(z[act] for z in points), cw[act], picked[act], frames[act])
+        se, spoints, scw, spicked, sframes = sub
+        th, bst, dmp = theta[act], best[act], damping[act]
+        res, var, jac = centred_logs(th, spoints, scw)  # [N, Q, T], [N, Q], [N, 4, Q, T]
+        weight = spicked / (var + EPS_VAR) / sframes / spicked.sum(-1, keepdim=True)
         jw = jac * weight[:, None, :, None]
         normal = torch.einsum("nipt,njpt->nij", jw, jac) + PULL * eye
-        grad = torch.einsum("nipt,npt->ni", jw, res[:, 0]) + PULL * theta
-        damped = normal + damping[:, None, None] * torch.diag_embed(normal.diagonal(0, 1, 2))
+        grad = torch.einsum("nipt,npt->ni", jw, res) + PULL * th
+        damped = normal + dmp[:, None, None] * torch.diag_embed(normal.diagonal(0, 1, 2))
         ok = torch.isfinite(damped).flatten(1).all(-1) & torch.isfinite(grad).all(-1)
         damped = torch.where(ok[:, None, None], damped, eye.expand_as(damped))
         step = -torch.linalg.solve(damped, torch.where(ok[:, None], grad, 0.0)[..., None])[..., 0]
-        cand = theta + step.clamp(-0.3, 0.3)
-        value = objective(cand[:, None], ends)[:, 0]
-        better = (value < best - 1e-9) & ok
-        theta = torch.where(better[:, None], cand, theta)
-        gain = torch.where(better, best - value, torch.zeros_like(best))
-        best = torch.where(better, value, best)
-        damping = torch.where(better, damping / 10, damping * 10).clamp(1e-9, 1e9)
+        cand = th + step.clamp(-0.3, 0.3)
+        value = objective(cand[:, None], se)[:, 0]
+        better = (value < bst - 1e-9) & ok
+        theta[act] = torch.where(better[:, None], cand, th)
+        gain = torch.where(better, bst - value, torch.zeros_like(bst))
+        best[act] = torch.where(better, value, bst)
+        dmp = torch.where(better, dmp / 10, dmp * 10).clamp(1e-9, 1e9)
+        damping[act] = dmp
         # done where a step gains (almost) nothing, or where none has been found for a while
-        done = done | (better & (gain < 1e-3)) | (damping > 1.0)
-        if bool(done.all()):
-            break
+        stop = (better & (gain < 1e-3)) | (dmp > 1.0)
+        if bool(stop.any()):
+            act, sub = act[~stop], None
     return theta, best
 
 
@@ -285,27 +432,27 @@ def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Ten
     xs, ss = x[:, :, frames], seen[:, :, frames]
     ends = pair_ends(xs, ss, near_pairs(x, seen, mask))
     # scenes whose near pairs are already as rigid as the floor allows stay as they are
-    plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0] <= math.log(RIGID * EPS_VAR)
+    plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0]
     theta = x.new_zeros(b, 4)
-    if bool(plain.all()):
+    rest = (plain > math.log(RIGID * EPS_VAR)).nonzero().squeeze(1)
+    if len(rest) == 0:
         return theta
-    rest = (~plain).nonzero().squeeze(1)
-    sub = tuple(z[rest] for z in ends)
+    sub = ends.take(rest)
     found = _search(sub)
     # a view is undone only where it makes the links clearly more rigid: under noise a frontal
     # scene's best map fits the noise by a fraction of a nat, a real tilt gains several; a map
     # that makes the rigid pairs rigid to the floor is used whatever it gains (a small tilt)
     value = objective(found[:, None], sub)[:, 0]
-    gain = objective(found.new_zeros(len(rest), 1, 4), sub)[:, 0] - value
+    gain = plain[rest] - value
     use = (gain >= MARGIN) | (value <= math.log(2.0 * EPS_VAR))
     theta[rest] = torch.where(use[:, None], found, torch.zeros_like(found))
     return theta
 
 
-def _search(ends) -> torch.Tensor:
+def _search(ends: Ends) -> torch.Tensor:
     """search() on the pair ends of the scenes that need it."""
-    b = ends[0].shape[0]
-    x = ends[3]
+    b = ends.i.shape[0]
+    x = ends.x0
     rows = torch.arange(b, device=x.device)
     starts = torch.cat([tilt_grid(x)[None].expand(b, -1, -1), conic_starts(ends)], 1)
     affine = starts[rows, objective(starts, ends).argmin(1)]  # [B, 4]
@@ -315,5 +462,5 @@ def _search(ends) -> torch.Tensor:
     n = min(REFINED, starts.shape[1])
     pick = torch.topk(objective(starts, ends), n, dim=1, largest=False).indices
     starts = torch.gather(starts, 1, pick[..., None].expand(-1, -1, 4)).reshape(b * n, 4)
-    theta, value = refine(starts, [z.repeat_interleave(n, 0) for z in ends])
+    theta, value = refine(starts, ends.take(rows.repeat_interleave(n)))
     return theta.reshape(b, n, 4)[rows, value.reshape(b, n).argmin(1)]
