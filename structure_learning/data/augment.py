@@ -28,12 +28,18 @@ class Augment:
     merge: float = 0.0
     # per episode and batch, a fresh camera view (the keys of Corruption.camera): [.., 2] images
     camera: CameraRange = CameraRange()
+    # this many extra copies of every training episode, each turned about its centre by a random
+    # angle and mirrored with probability 1/2, made once at load time (so the feature models,
+    # whose inputs are computed once, can use them too; corruption.turned_copies); not part of
+    # `active`
+    copies: int = 0
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
-        check_ranges(
-            self, "augment", at_least_zero=("noise",), fractions=("merge",), rates=("missing", "remove")
-        )
+        check_ranges(self, "augment", at_least_zero=("noise",))
+        if isinstance(self.copies, bool) or int(self.copies) != self.copies or self.copies < 0:
+            raise ValueError(f"augment.copies must be a whole number >= 0, got {self.copies}")
+        check_ranges(self, "augment", fractions=("merge",), rates=("missing", "remove"))
 
     @property
     def active(self) -> bool:
