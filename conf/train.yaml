@@ -49,9 +49,6 @@ augment:
   similarity: false
   remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
   merge: 0.0        # probability that the next scene of the batch is set down beside one
-  # extra copies of every training episode, each turned about its centre at random and mirrored
-  # half the time, made once at load (so the feature models use them too; every model may)
-  copies: 0
   # a fresh camera view per training episode and batch (keys as corrupt.camera), before the
   # noise: the model trains on images [.., 2]; val and test stay as corrupt leaves them
   camera:

@@ -83,7 +83,11 @@ def build_datamodule(
         pin_memory=bool(cfg.loader.pin_memory),
         seed=int(cfg.seed),
         corrupt=_container(cfg.get("corrupt")),
-        augment=_container(cfg.get("augment")),
+        # model.copies: turned copies of the training episodes, a training choice of the model
+        augment={
+            **(_container(cfg.get("augment")) or {}),
+            "copies": int(cfg.model.get("copies", 0)),
+        },
         # models of raw positions read 3-D keypoints too; the feature models x-y only
         dims=(2, 3) if set(MODELS[name][0].inputs) <= {"keypoints", "mask"} else (2,),
     )

@@ -225,8 +225,19 @@ class EpisodeDataModule(L.LightningDataModule):
     def _loader(self, part: str, shuffle: bool) -> DataLoader:
         ds = self.datasets[part]
         size = self.batch_size if part == "train" else self.eval_batch_size
+        per_epoch = None
+        if part == "train" and self.augment.copies:
+            # an epoch stays as long as one pass over the file's own training part: a fresh
+            # share of the episodes and their turned copies every epoch
+            per_epoch = -(-len(ds) // size) // (self.augment.copies + 1) or 1
         sampler = EpochBatchSampler(
-            len(ds), size, shuffle, self.seed, self._groups(part), shard=part != "test"
+            len(ds),
+            size,
+            shuffle,
+            self.seed,
+            self._groups(part),
+            shard=part != "test",
+            per_epoch=per_epoch,
         )
         return DataLoader(
             ds,

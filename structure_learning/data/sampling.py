@@ -14,7 +14,8 @@ class EpochBatchSampler(Sampler[list[int]]):
     from the samples of shuffled groups in a row, so a batch spans few groups. Under
     torch.distributed each rank takes every world_size-th batch when `shard` is set (the
     trainer's profile must set use_distributed_sampler=false); the test loader does not
-    shard, so every rank holds the predictions of the whole test split.
+    shard, so every rank holds the predictions of the whole test split. per_epoch: at most
+    this many of the shuffled batches make an epoch (a fresh draw every epoch; None: all).
     """
 
     def __init__(
@@ -26,6 +27,7 @@ class EpochBatchSampler(Sampler[list[int]]):
         groups: torch.Tensor | None = None,
         drop_last: bool = False,
         shard: bool = True,
+        per_epoch: int | None = None,
     ):
         self.n = n
         self.batch_size = batch_size
@@ -34,6 +36,7 @@ class EpochBatchSampler(Sampler[list[int]]):
         self.groups = groups
         self.drop_last = drop_last
         self.shard = shard
+        self.per_epoch = None if per_epoch is None else max(1, int(per_epoch))
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -56,6 +59,8 @@ class EpochBatchSampler(Sampler[list[int]]):
             batches = [batches[b] for b in torch.randperm(len(batches), generator=g)]
         if self.drop_last and batches and len(batches[-1]) < self.batch_size:
             batches = batches[:-1]
+        if self.per_epoch is not None:
+            batches = batches[: self.per_epoch]
         return batches
 
     def __iter__(self):
@@ -70,6 +75,8 @@ class EpochBatchSampler(Sampler[list[int]]):
     def __len__(self) -> int:
         full, rest = divmod(self.n, self.batch_size)
         n = full + (1 if rest and not self.drop_last else 0)
+        if self.per_epoch is not None and self.shuffle:
+            n = min(n, self.per_epoch)
         if self.shard and dist.is_available() and dist.is_initialized():
             world = dist.get_world_size()
             n = max(n - n % world, min(n, world)) // world

@@ -34,6 +34,9 @@ class LSTMContextConfig:
     dense_layers: int = 2
     dropout: float = 0.0
     shuffle_slots: bool = False  # training puts the neighbours in randomly ordered slots
+    # the flattened slots are scaled by (K_max - 2) / (number of neighbours), so that the dense
+    # layer's input does not grow with the size of the object
+    count_norm: bool = False
 
 
 class KeypointBranches(nn.Module):
@@ -112,6 +115,9 @@ class LSTMContext(nn.Module):
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
         emb = emb * mask[..., None]
+        if self.config.count_norm:
+            n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
+            emb = emb * ((self.config.k_max - 2) / n)[..., None]
         emb = F.pad(emb, (0, 0, 0, self.config.k_max - k))  # [B, K_max, E]
         if self.training and self.config.shuffle_slots:
             # the keypoints of a batch go to random slots: every slot's weights learn, also

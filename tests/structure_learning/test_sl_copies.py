@@ -66,3 +66,30 @@ def test_datamodules_train_on_the_copies_and_keep_the_scaling(data_dir):
     obj = ObjectDataModule(data_dir / "fixed.h5", "unseen", FEATURES, augment={"copies": 2})
     obj.setup()
     assert len(obj.datasets["train"]) == 3 * len(plain.parts["train"])
+
+
+def test_an_epoch_with_copies_is_as_long_as_one_without(data_dir):
+    from structure_learning.data import EpochBatchSampler
+
+    sampler = EpochBatchSampler(100, 10, shuffle=True, seed=0, per_epoch=3)
+    first = list(sampler)
+    assert len(first) == len(sampler) == 3
+    sampler.set_epoch(1)
+    assert list(sampler) != first  # a fresh share of the pool every epoch
+    plain = ObjectDataModule(data_dir / "fixed.h5", "unseen", FEATURES, batch_size=4)
+    plain.setup()
+    more = ObjectDataModule(
+        data_dir / "fixed.h5", "unseen", FEATURES, batch_size=4, augment={"copies": 3}
+    )
+    more.setup()
+    n_plain, n_more = len(plain.train_dataloader()), len(more.train_dataloader())
+    assert abs(n_more - n_plain) <= 1
+    assert len(more.val_dataloader()) == len(plain.val_dataloader())
+
+
+def test_model_copies_reach_the_datamodule(make_cfg):
+    from structure_learning.training import build_datamodule
+
+    cfg = make_cfg("lstm_baseline", "+model.copies=2")
+    dm = build_datamodule(cfg)
+    assert dm.augment.copies == 2
