@@ -12,9 +12,12 @@ net:
   dense_layers: 2
   dropout: 0.0
   shuffle_slots: true  # training puts the neighbours in random slots, so every slot learns
-  count_norm: false    # scale the slots by (K_max - 2) / neighbours: the input does not grow with the object
+  count_norm: true     # scale the slots by (K_max - 2) / neighbours: the input does not grow with the object
 batch_size: 256
 eval_batch_size: 1024
+# turned and mirrored copies of every training episode (a new draw of the training part each
+# epoch, an epoch as long as before): docs/results.md, "Reproducing the thesis"
+copies: 3
 # batches of pairs from a few episodes, so each batch embeds few contexts
 group_by_episode: true
 lr: 3.0e-3
