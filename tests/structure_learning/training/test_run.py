@@ -89,6 +89,7 @@ OVERFIT = [
                 "model.batch_size=16",
                 "model.net.hidden=32",
                 "model.net.dense=32",
+                "model.copies=0",  # memorise the scenes as they are, not turned copies
             ],
         ),
         (
