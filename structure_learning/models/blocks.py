@@ -1,4 +1,5 @@
-"""Building blocks shared by the models: a stacked LSTM that summarises a sequence, and an MLP."""
+"""Building blocks shared by the models: a stacked LSTM that summarises a sequence, an MLP, and
+the thesis' LSTM branches (time: x-y and jerk; frequency: PSD) of a pair and of one keypoint."""
 
 from __future__ import annotations
 
@@ -48,3 +49,36 @@ def pair_channels(*signals: torch.Tensor) -> torch.Tensor:
     x = torch.cat(signals, dim=-1)  # [B, 2, L, C']
     b, p, length, c = x.shape
     return x.permute(0, 2, 1, 3).reshape(b, length, p * c)
+
+
+class _Branches(nn.Module):
+    """A time branch (x-y and jerk, `members` keypoints' channels) and a frequency branch (PSD)."""
+
+    members = 1
+
+    def __init__(self, hidden: int, layers: int, dropout: float):
+        super().__init__()
+        self.time = LSTMEncoder(4 * self.members, hidden, layers, dropout)
+        self.freq = LSTMEncoder(2 * self.members, hidden, layers, dropout)
+        self.out_features = 2 * hidden
+
+
+class PairBranches(_Branches):
+    """Time branch (x-y, jerk) and frequency branch (PSD) of a pair, concatenated."""
+
+    members = 2
+
+    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
+        # xy, jerk: [B, 2, T, 2]; psd: [B, 2, F, 2] -> [B, 2 * hidden]
+        return torch.cat([self.time(pair_channels(xy, jerk)), self.freq(pair_channels(psd))], -1)
+
+
+class KeypointBranches(_Branches):
+    """Shared-weight LSTM branches applied to each keypoint on its own."""
+
+    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
+        # xy, jerk: [U, K, T, 2]; psd: [U, K, F, 2] -> [U, K, 2 * hidden]
+        u, k, t, _ = xy.shape
+        time = self.time(torch.cat([xy, jerk], -1).reshape(u * k, t, 4))
+        freq = self.freq(psd.reshape(u * k, psd.shape[2], 2))
+        return torch.cat([time, freq], -1).reshape(u, k, -1)

@@ -18,8 +18,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from structure_learning.models.blocks import LSTMEncoder, mlp
-from structure_learning.models.lstm_freq_jerk import PairBranches
+from structure_learning.models.blocks import KeypointBranches, PairBranches, mlp
 
 
 @dataclass
@@ -37,23 +36,6 @@ class LSTMContextConfig:
     # the flattened slots are scaled by (K_max - 2) / (number of neighbours), so that the dense
     # layer's input does not grow with the size of the object
     count_norm: bool = False
-
-
-class KeypointBranches(nn.Module):
-    """Shared-weight LSTM branches applied to each keypoint on its own."""
-
-    def __init__(self, hidden: int, layers: int, dropout: float):
-        super().__init__()
-        self.time = LSTMEncoder(4, hidden, layers, dropout)
-        self.freq = LSTMEncoder(2, hidden, layers, dropout)
-        self.out_features = 2 * hidden
-
-    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
-        # xy, jerk: [U, K, T, 2]; psd: [U, K, F, 2] -> [U, K, 2 * hidden]
-        u, k, t, _ = xy.shape
-        time = self.time(torch.cat([xy, jerk], -1).reshape(u * k, t, 4))
-        freq = self.freq(psd.reshape(u * k, psd.shape[2], 2))
-        return torch.cat([time, freq], -1).reshape(u, k, -1)
 
 
 class LSTMContext(nn.Module):

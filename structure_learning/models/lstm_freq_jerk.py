@@ -12,30 +12,13 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from structure_learning.models.blocks import LSTMEncoder, mlp, pair_channels
+from structure_learning.models.blocks import PairBranches, mlp
+from structure_learning.models.lstm_jerk import LSTMJerkConfig
 
 
 @dataclass
-class LSTMFreqJerkConfig:
-    hidden: int = 32  # width of each LSTM branch
-    layers: int = 1
-    dense: int = 32
-    dense_layers: int = 1
-    dropout: float = 0.0
-
-
-class PairBranches(nn.Module):
-    """Time branch (x-y, jerk) and frequency branch (PSD) of a pair, concatenated."""
-
-    def __init__(self, hidden: int, layers: int, dropout: float):
-        super().__init__()
-        self.time = LSTMEncoder(8, hidden, layers, dropout)
-        self.freq = LSTMEncoder(4, hidden, layers, dropout)
-        self.out_features = 2 * hidden
-
-    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
-        # xy, jerk: [B, 2, T, 2]; psd: [B, 2, F, 2] -> [B, 2 * hidden]
-        return torch.cat([self.time(pair_channels(xy, jerk)), self.freq(pair_channels(psd))], -1)
+class LSTMFreqJerkConfig(LSTMJerkConfig):
+    """The fields of lstm_jerk's: hidden is the width of each LSTM branch (time, frequency)."""
 
 
 class LSTMFreqJerk(nn.Module):

@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from structure_learning.models.lstm_context import KeypointBranches
+from structure_learning.models.blocks import KeypointBranches
 
 
 @dataclass
