@@ -8,6 +8,9 @@ net:
   dropout: 0.0
 batch_size: 256        # pairs
 eval_batch_size: 1024
+# turned and mirrored copies of every training episode (a new draw of the training part each
+# epoch, an epoch as long as before): docs/results.md, "Reproducing the thesis"
+copies: 3
 group_by_episode: false
 lr: 3.0e-3
 weight_decay: 1.0e-4
