@@ -262,8 +262,9 @@ def turned_copies(episodes, parts: dict[str, np.ndarray], copies: int, seed: int
     Copy c of episode n is turned about its centre (the mean of its valid keypoints over all
     frames) by an angle uniform in [0, 2 pi) in the plane of the first two coordinates, and
     mirrored (x -> -x about the centre, before the turn) with probability 1/2, from the stream
-    [seed, n, c, 0x7A]: a turned or mirrored mechanism is a mechanism with the same links. The
-    same object when copies is 0."""
+    [seed, n, c, 0x7A]: a turned or mirrored mechanism is a mechanism with the same links. Only
+    `keypoints` turn (`keypoints_world` of a camera file is copied as it is). The same object
+    when copies is 0."""
     if copies <= 0:
         return episodes, parts
     arrays = episodes.arrays
@@ -277,9 +278,7 @@ def turned_copies(episodes, parts: dict[str, np.ndarray], copies: int, seed: int
         rng = np.random.default_rng([seed, int(n), row % copies, 0x7A])
         x = kp[row, :, :k, :2]
         centre = np.nanmean(x.reshape(-1, 2), axis=0)
-        angle = rng.uniform(0, 2 * np.pi)
-        c, s = np.cos(angle), np.sin(angle)
-        rot = np.array([[c, -s], [s, c]])
+        rot = transforms.random_rotation(rng, 2)
         if rng.random() < 0.5:
             rot = rot @ np.diag([-1.0, 1.0])
         kp[row, :, :k, :2] = (x - centre) @ rot.T + centre

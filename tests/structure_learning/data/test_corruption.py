@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
 from arms.schema import read_episodes
 from structure_learning.data import DataError
@@ -20,11 +19,10 @@ from structure_learning.data.corruption import (
     episode_link_scale,
     fill_missing,
 )
+from helpers.configs import compose_train
 from structure_learning.data.synthetic import synthetic_episodes, write_synthetic_datasets
 from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
 from structure_learning.training.run import train
-
-CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
 @pytest.fixture(scope="module")
@@ -177,19 +175,8 @@ def test_augment_changes_training_batches_only(data_dir):
 
 
 def _cfg(data_dir, out, *overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(
-            "train",
-            overrides=[
-                f"paths.data_dir={data_dir}",
-                f"paths.output_dir={out}",
-                "features.nperseg=16",
-                "trainer=quick",
-                "trainer.max_epochs=2",
-                "trainer.limit_train_batches=2",
-                *overrides,
-            ],
-        )
+    quick = ["trainer=quick", "trainer.max_epochs=2", "trainer.limit_train_batches=2"]
+    return compose_train([*quick, *overrides], data_dir, out)
 
 
 def test_checkpoint_is_scored_on_corrupted_and_whole_file_data(data_dir, tmp_path):
