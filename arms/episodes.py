@@ -39,6 +39,7 @@ class Settings:
     length_min: float = 0.2
     length_max: float = 0.4
     slide_amplitude: tuple[float, float] = (0.13, 0.18)  # of the longest link
+    slide_law: str = "sine"  # arms.motion.SLIDE_LAWS: how a sliding link changes its length
     min_joint_range: float = 0.3
     max_joint_range: float | None = None  # rad; every hinge moves at most this (None: no limit)
     motion_scale: float = 1.0  # of the amplitudes of the tip path and posture (arms.motion)
@@ -185,7 +186,7 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
             for master, coeff in combo.items():
                 S[o, free.index(master), hq[h]] = coeff
         if st.dynamic:
-            ds = slide_schedule(rng, T, dims[o].lengths, st.slide_amplitude)
+            ds = slide_schedule(rng, T, dims[o].lengths, st.slide_amplitude, st.slide_law)
             spine_slides.append(ds)
             for adr, var in sm.slide_qpos[o]:
                 slides[:, adr] = ds[:, bp.slides.index(var)]

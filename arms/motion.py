@@ -103,22 +103,59 @@ def motion_3d(rng, T, base, tip0, reach, band, z0, scale=1.0) -> tuple[np.ndarra
     return path, z0[None, :] + w[:, 3:]
 
 
-def slide_schedule(
-    rng: np.random.Generator, T: int, lengths: np.ndarray, amplitude: tuple[float, float]
-) -> np.ndarray:
-    """Length changes [T, n] of the n spine links, periodic, summing to zero at every frame.
+SLIDE_LAWS = ("sine", "waves")
 
-    Equal amplitudes, phases spread evenly round the circle (in random order): the sines of n
-    evenly spaced phases sum to zero, so the arm's total length stays constant.
+
+def slide_schedule(
+    rng: np.random.Generator,
+    T: int,
+    lengths: np.ndarray,
+    amplitude: tuple[float, float],
+    law: str = "sine",
+) -> np.ndarray:
+    """Length changes [T, n] of the n spine links, summing to zero at every frame.
+
+    law "sine" (the thesis' periodic lengths): one sine per link, equal amplitudes, one
+    frequency, phases spread evenly round the circle (in random order): the sines of n evenly
+    spaced phases sum to zero, so the arm's total length stays constant.
+    law "waves": each link's change is a sum of three sines of its own (0.5-2.5 cycles per
+    episode, random amplitudes and phases), less the mean over the links so the total length
+    still stays constant; scaled so that the link that swings least swings by the drawn
+    amplitude. A prismatic joint of a real machine follows no single harmonic; a model that
+    reads "one harmonic" as "slide" learns the law of the generator, not the joint.
     """
     n = len(lengths)
     c = rng.uniform(*amplitude) * float(np.max(lengths))
+    if law == "waves":
+        return _wave_slides(rng, T, np.asarray(lengths, dtype=float), c)
+    if law != "sine":
+        raise ValueError(f"slide law '{law}' is not one of {list(SLIDE_LAWS)}")
     f = rng.uniform(1.0, 2.0)
     phi = rng.uniform(0, 2 * np.pi)
     order = rng.permutation(n)
     s = _phase(T)
     ds = c * np.sin(2 * np.pi * f * s[:, None] + phi + 2 * np.pi * order[None, :] / n)
     return ds - ds.mean(axis=1, keepdims=True)  # remove the rounding residue of the sum
+
+
+#: "waves" slides: the largest swing of a link, as a fraction of the shortest link
+WAVE_SLIDE_MAX = 0.5
+
+
+def _wave_slides(rng: np.random.Generator, T: int, lengths: np.ndarray, c: float) -> np.ndarray:
+    """The "waves" law: the first of up to 20 draws whose largest swing stays within
+    WAVE_SLIDE_MAX of the shortest link (so no link comes near zero length), else the last
+    draw scaled down to that bound."""
+    n = len(lengths)
+    cap = WAVE_SLIDE_MAX * float(np.min(lengths))
+    for _ in range(20):
+        w = _waves(rng, T, (0.5, 1.0), (0.5, 2.5), n=3, count=n)
+        w = w - w.mean(axis=1, keepdims=True)
+        half = 0.5 * np.ptp(w, axis=0)
+        w = w * (c / max(float(half.min()), 1e-12))
+        if float(np.abs(w).max()) <= cap:
+            return w
+    return w * (cap / float(np.abs(w).max()))
 
 
 def base_path(

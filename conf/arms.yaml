@@ -35,6 +35,9 @@ max_joint_range: ${oc.select:dataset.max_joint_range,null}
 motion_scale: ${oc.select:dataset.motion_scale,1.0}
 max_ik_error: 0.02          # largest tip tracking error, as a fraction of the arm's reach
 slide_amplitude: [0.13, 0.18]  # dynamic: link length change, fraction of the longest link
+# dynamic: how a sliding link changes its length: sine (the thesis: one periodic sine per link,
+# one frequency, phases spread round the circle) | waves (three sines of its own per link)
+slide_law: ${oc.select:dataset.slide_law,sine}
 permute: true               # shuffle the keypoint order of each episode
 free_base: false            # bases move in the plane (slides x, y and a yaw hinge) on a path
 base_motion:                # free_base: how far the base moves from its start, at most
