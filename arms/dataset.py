@@ -35,7 +35,7 @@ from arms.families import (
     get_family,
 )
 from arms.graphs import find_isomorphic_pair
-from arms.motion import SLIDE_LAWS
+from arms.motion import DRIVES, SLIDE_LAWS
 from arms.schema import SPLIT_PARTS, Episodes, read_episodes, write_episodes
 
 #: config keys that change how a file is made, never what is in it
@@ -64,8 +64,8 @@ def content_config(cfg: DictConfig | dict) -> dict:
     """The part of the config that determines the file's content (stored in attrs['config']).
 
     A camera that is off is left out, so such a file's config is that of a file made before
-    the camera option existed; so are `max_joint_range: null`, `motion_scale: 1` and
-    `slide_law: sine`.
+    the camera option existed; so are `max_joint_range: null`, `motion_scale: 1`,
+    `slide_law: sine` and `drive: track`.
     """
     d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
     if not (d.get("camera") or {}).get("enabled", False):
@@ -76,6 +76,8 @@ def content_config(cfg: DictConfig | dict) -> dict:
         d.pop("motion_scale", None)
     if d.get("slide_law", "sine") == "sine":
         d.pop("slide_law", None)
+    if d.get("drive", "track") == "track":
+        d.pop("drive", None)
     return {k: v for k, v in d.items() if k not in RUN_KEYS}
 
 
@@ -122,6 +124,8 @@ def validate(cfg) -> None:
         raise UserError(f"base_motion amplitude={amp} yaw={yaw}: both must be >= 0")
     if str(cfg.get("slide_law", "sine")) not in SLIDE_LAWS:
         raise UserError(f"slide_law={cfg['slide_law']}; use one of {', '.join(SLIDE_LAWS)}")
+    if str(cfg.get("drive", "track")) not in DRIVES:
+        raise UserError(f"drive={cfg['drive']}; use one of {', '.join(DRIVES)}")
     if ds["kinematics"] not in ("fixed", "dynamic"):
         raise UserError(f"dataset.kinematics='{ds['kinematics']}'; use fixed or dynamic")
     if int(ds["n_objects"]) < 1:
@@ -229,6 +233,7 @@ def settings(cfg) -> Settings:
         length_max=float(cfg["link_length"]["max"]),
         slide_amplitude=tuple(float(x) for x in cfg["slide_amplitude"]),
         slide_law=str(cfg.get("slide_law", "sine")),
+        drive=str(cfg.get("drive", "track")),
         min_joint_range=_joint_motion(cfg)[0],
         max_joint_range=_joint_motion(cfg)[1],
         motion_scale=_joint_motion(cfg)[2],

@@ -16,7 +16,14 @@ import numpy as np
 from arms.build import SceneModel, ScenePool
 from arms.camera import CameraView, project, sample_view, scene_frame
 from arms.families import Blueprint, blueprint, draw_dimensions, get_family
-from arms.motion import ELEVATION_MAX, base_path, motion, motion_3d, slide_schedule
+from arms.motion import (
+    ELEVATION_MAX,
+    base_path,
+    joint_sines,
+    motion,
+    motion_3d,
+    slide_schedule,
+)
 from arms.tracking import TrackingProblem, track
 
 PATH_BAND = (0.25, 0.85)  # end-effector radius, as a fraction of the arm's reach
@@ -40,6 +47,7 @@ class Settings:
     length_max: float = 0.4
     slide_amplitude: tuple[float, float] = (0.13, 0.18)  # of the longest link
     slide_law: str = "sine"  # arms.motion.SLIDE_LAWS: how a sliding link changes its length
+    drive: str = "track"  # arms.motion.DRIVES: hinges track a tip path, or follow one sine each
     min_joint_range: float = 0.3
     max_joint_range: float | None = None  # rad; every hinge moves at most this (None: no limit)
     motion_scale: float = 1.0  # of the amplitudes of the tip path and posture (arms.motion)
@@ -203,9 +211,13 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
     for o, bp in enumerate(bps):
         tip0 = d.site_xpos[sm.tip_sites[o], :D].copy()
         nz = len(bp.free_hinges)
-        targets[:, o], posture[:, o, :nz] = path(
-            rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz], st.motion_scale
-        )
+        if st.drive == "joints":  # no tip path: the tip goes where the hinges take it
+            targets[:, o] = tip0
+            posture[:, o, :nz] = joint_sines(rng, T, z0[o, :nz], st.motion_scale)
+        else:
+            targets[:, o], posture[:, o, :nz] = path(
+                rng, T, poses[o, :2], tip0, bp.reach, PATH_BAND, z0[o, :nz], st.motion_scale
+            )
     if st.free_base:  # drawn last, so the arms, paths and postures are those of a fixed base
         for o, bp in enumerate(bps):
             _drive_base(rng, st, sm.base_qpos[o], poses[o], bp.reach, slides, targets[:, o])
@@ -314,7 +326,8 @@ def _finish(dr: _Draw, rec: np.ndarray, qrec: np.ndarray, st: Settings) -> Episo
         spine_cols.append(sum(len(b.edges) for b in bps[:o]) + np.asarray(bp.spine))
         offset += len(bp.keypoints)
         tip = rec[:, sm.tip_sites[o]]
-        err = float(np.max(_norm(tip - dr.targets[:, o])))
+        # driven hinges follow no tip path: nothing to track, no tracking error
+        err = 0.0 if st.drive == "joints" else float(np.max(_norm(tip - dr.targets[:, o])))
         ik_err = max(ik_err, err)
         ok &= err <= st.max_ik_error * bp.reach
         hinges = list(sm.hinge_qpos[o].values())
@@ -399,6 +412,7 @@ def generate(
             damping=lam.reshape(B, NO),
             gain=st.nullspace_gain,
             n_sites=st.pad_sites,
+            joint_drive=st.drive == "joints",
         )
         rec, qrec = track(problem)
         retry = []

@@ -104,6 +104,18 @@ def motion_3d(rng, T, base, tip0, reach, band, z0, scale=1.0) -> tuple[np.ndarra
 
 
 SLIDE_LAWS = ("sine", "waves")
+#: how the hinges move: "track" (inverse kinematics follows a random tip path, the thesis'
+#: way) | "joints" (each free hinge follows one sine of its own, forward kinematics only)
+DRIVES = ("track", "joints")
+
+
+def joint_sines(rng: np.random.Generator, T: int, z0: np.ndarray, scale: float = 1.0):
+    """Hinge values [T, n] for the "joints" drive: each free hinge z0 plus one sine of its own
+    (amplitude 0.3-0.8 rad times `scale`, 0.5-2 cycles per episode, random phase), starting at
+    z0. One harmonic per hinge is the simplest periodic joint motion a machine makes; the
+    distance across such a joint then changes almost as one harmonic too, as a slide's does."""
+    n = len(z0)
+    return z0[None, :] + _waves(rng, T, (0.3 * scale, 0.8 * scale), (0.5, 2.0), n=1, count=n)
 
 
 def slide_schedule(

@@ -40,6 +40,8 @@ class TrackingProblem:
     damping: np.ndarray
     gain: float
     n_sites: int  # padded
+    #: drive the free hinges along `posture` itself (no tracking; `targets` are not read)
+    joint_drive: bool = False
 
 
 def _gathers(p: TrackingProblem):
@@ -132,6 +134,10 @@ def track(p: TrackingProblem) -> tuple[np.ndarray, np.ndarray]:
         qrec[t] = Q
         if t == T - 1:
             break
+        if p.joint_drive:
+            z[:] = p.posture[t + 1]
+            Q[:] = z.reshape(-1)[qsrc] * qcoef + p.slides[t + 1]
+            continue
         e = p.targets[t + 1] - X[bidx, tips, :D]  # [B, NO, D]
         if dynamic:  # the slide change of this step moves the tip too: feed it forward
             e -= (jf[sidx] * dslides[t]).sum(-1)

@@ -38,6 +38,9 @@ slide_amplitude: [0.13, 0.18]  # dynamic: link length change, fraction of the lo
 # dynamic: how a sliding link changes its length: sine (the thesis: one periodic sine per link,
 # one frequency, phases spread round the circle) | waves (three sines of its own per link)
 slide_law: ${oc.select:dataset.slide_law,sine}
+# how the hinges move: track (inverse kinematics follows a random tip path, the thesis) | joints
+# (each free hinge follows one sine of its own: 0.3-0.8 rad times motion_scale, 0.5-2 cycles)
+drive: ${oc.select:dataset.drive,track}
 permute: true               # shuffle the keypoint order of each episode
 free_base: false            # bases move in the plane (slides x, y and a yaw hinge) on a path
 base_motion:                # free_base: how far the base moves from its start, at most

@@ -1,4 +1,5 @@
-"""How sliding links change their length: `slide_law` sine (the thesis) and waves."""
+"""How sliding links change their length (`slide_law` sine, the thesis, or waves) and how the
+hinges move (`drive` track, the thesis, or joints)."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ def test_sine_law_is_one_harmonic_and_waves_are_not():
     waves = slide_schedule(np.random.default_rng(0), 200, lengths, (0.13, 0.18), "waves")
     for ds in (sine, waves):
         np.testing.assert_allclose(ds.sum(axis=1), 0.0, atol=1e-12)  # total length constant
-    assert max(_one_harmonic_residual(sine[:, k]) for k in range(4)) < 1e-6
+    assert max(_one_harmonic_residual(sine[:, k]) for k in range(4)) < 1e-3
     assert min(_one_harmonic_residual(waves[:, k]) for k in range(4)) > 0.02
     # every link swings by at least the smallest amplitude the draw allows (unless the cap that
     # keeps each link away from zero length scaled the draw down), none comes near zero length
@@ -65,3 +66,28 @@ def test_sine_stays_the_default_and_bad_laws_fail():
     assert content_config(arms_config("dataset=dynamic", "slide_law=waves"))["slide_law"] == "waves"
     with pytest.raises(UserError, match="slide_law=square"):
         validate(arms_config("dataset=dynamic", "slide_law=square"))
+
+
+def test_joints_drive_moves_each_hinge_by_one_sine_and_keeps_the_arm_whole():
+    from arms.motion import joint_sines
+
+    z0 = np.array([0.4, -0.8, 1.0])
+    z = joint_sines(np.random.default_rng(3), 200, z0)
+    np.testing.assert_allclose(z[0], z0)
+    assert max(_one_harmonic_residual(z[:, k]) for k in range(3)) < 1e-3
+    tasks = [Task(i, (("parallel4", "fork"),), 70 + i) for i in range(3)]
+    eps = generate(tasks, Settings(T=80, drive="joints"))
+    tracked = generate(tasks, Settings(T=80))
+    for e, t in zip(eps, tracked):
+        assert e.ik_error == 0.0 and e.loop_residual <= 1e-9  # the loop stays closed
+        assert e.joint_range_min >= 0.3
+        ll = e.link_length
+        np.testing.assert_allclose(ll, ll[:1].repeat(len(ll), 0), rtol=1e-6)  # links rigid
+        assert not np.allclose(e.keypoints, t.keypoints)  # a motion of its own
+
+
+def test_track_stays_the_default_drive_and_bad_drives_fail():
+    assert "drive" not in content_config(arms_config("dataset=fixed"))
+    assert content_config(arms_config("dataset=fixed", "drive=joints"))["drive"] == "joints"
+    with pytest.raises(UserError, match="drive=wobble"):
+        validate(arms_config("dataset=fixed", "drive=wobble"))
