@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= osmesa
 
-.PHONY: help install gl dataset dataset-extra train sweep report robustness size demo test \
+.PHONY: help install gl dataset dataset-extra default-model train sweep report robustness size demo test \
 	test-full lint bench clean
 
 help: ## list the targets, one line each
@@ -46,6 +46,24 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 	$(PY) -m arms dataset=multi4_fixed workers=0 overwrite=true $(ARGS) || exit 1
 	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
 	  overwrite=true $(ARGS)
+
+default-model: install ## retrain the shipped relational.pt (about 35 minutes on 2 cores)
+	@# its six training files: make dataset's fixed and dynamic arms, sliding links of another
+	@# law, hinges driven by one sine each, and the stiff chains (docs/results.md, issue 16)
+	$(PY) -m arms dataset=fixed workers=0 overwrite=true
+	$(PY) -m arms dataset=dynamic workers=0 overwrite=true
+	$(PY) -m arms dataset=stiff workers=0 overwrite=true
+	$(PY) -m arms dataset=dynamic slide_law=waves out=data/dynamic_waves.h5 workers=0 overwrite=true
+	$(PY) -m arms dataset=fixed drive=joints out=data/fixed_joints.h5 workers=0 overwrite=true
+	$(PY) -m arms dataset=dynamic drive=joints slide_law=waves out=data/dynamic_joints_waves.h5 \
+	  workers=0 overwrite=true
+	$(PY) -m arms combine data/fixed.h5 data/dynamic.h5 data/dynamic_waves.h5 data/stiff.h5 \
+	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
+	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
+	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
+	  hydra.run.dir=outputs/default_model
+	$(VENV)/bin/structure-learning export outputs/default_model \
+	  --out structure_learning/pretrained/relational.pt
 
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
 	$(PY) train.py $(ARGS)
