@@ -16,7 +16,7 @@ group_by_episode: false
 lr: 1.0e-3
 weight_decay: 1.0e-4
 scheduler: cosine
-warmup_epochs: 2
+warmup_epochs: 5       # epochs of linear learning-rate warm-up before the cosine (was 2: one seed in ten sat on a plateau until early stopping ended it; docs/results.md, Table 5.3)
 pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
 threshold: 0.5
 output_bias: prior     # initial bias of the link logit: null, a number, or prior (log-odds of the training share of links)
