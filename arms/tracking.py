@@ -126,9 +126,10 @@ def track(p: TrackingProblem) -> tuple[np.ndarray, np.ndarray]:
         for m, d, qdst, qsrc_b, sxpos, xdst, jv in items:
             qdst[:] = qsrc_b
             kin(m, d)
-            com(m, d)
-            for jo, s in jv:
-                jsite(m, d, jo, None, s)
+            if not p.joint_drive:  # driven hinges need no Jacobian
+                com(m, d)
+                for jo, s in jv:
+                    jsite(m, d, jo, None, s)
             xdst[:] = sxpos
         rec[t] = X[:, :, :D]
         qrec[t] = Q

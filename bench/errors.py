@@ -21,6 +21,24 @@ import numpy as np
 from scipy.sparse.csgraph import shortest_path
 
 
+def classify(truth: np.ndarray, linked: np.ndarray, x: np.ndarray) -> tuple[int, int, int, Counter]:
+    """(tp, fp, fn, false links by (links apart, rigid)) of one scene: `truth`, `linked` [k, k]
+    bool, keypoints `x` [T, k, D]; "links apart" is -1 between keypoints of different objects,
+    rigid means the distance's coefficient of variation is below 1e-3."""
+    k = len(truth)
+    hops = shortest_path(truth.astype(float), unweighted=True)
+    d = np.linalg.norm(x[:, :k, None] - x[:, None, :k], axis=-1)
+    cv = np.nanstd(d, 0) / np.maximum(np.nanmean(d, 0), 1e-12)
+    i, j = np.triu_indices(k, 1)
+    a, p = truth[i, j], linked[i, j]
+    wrong = ~a & p
+    kinds = Counter(
+        (int(h) if np.isfinite(h) else -1, bool(r))
+        for h, r in zip(hops[i, j][wrong], cv[i, j][wrong] < 1e-3)
+    )
+    return int((a & p).sum()), int(wrong.sum()), int((a & ~p).sum()), kinds
+
+
 def errors(run: Path, threshold: float | None = None) -> dict:
     with h5py.File(run / "predictions.h5", "r") as f:
         t = float(f.attrs.get("threshold", 0.5)) if threshold is None else threshold
@@ -30,17 +48,11 @@ def errors(run: Path, threshold: float | None = None) -> dict:
     apart: Counter = Counter()
     for p, a, k, x in zip(probs, truth, n_kp, keypoints):
         k = int(k)
-        a, linked = a[:k, :k] > 0, p[:k, :k] >= t
-        hops = shortest_path(a, unweighted=True)
-        d = np.linalg.norm(x[:, :k, None] - x[:, None, :k], axis=-1)
-        cv = np.nanstd(d, 0) / np.maximum(np.nanmean(d, 0), 1e-12)
-        i, j = np.triu_indices(k, 1)
-        tp += int((a & linked)[i, j].sum())
-        fn += int((a & ~linked)[i, j].sum())
-        wrong = (~a & linked)[i, j]
-        fp += int(wrong.sum())
-        rigid += int((cv[i, j][wrong] < 1e-3).sum())
-        apart.update(int(h) if np.isfinite(h) else -1 for h in hops[i, j][wrong])
+        t_, f_, n_, kinds = classify(a[:k, :k] > 0, p[:k, :k] >= t, x[:, :k])
+        tp, fp, fn = tp + t_, fp + f_, fn + n_
+        for (h, r), c in kinds.items():
+            apart[h] += c
+            rigid += c if r else 0
     return {"threshold": t, "tp": tp, "fp": fp, "fn": fn, "rigid_fp": rigid, "fp_hops": apart}
 
 

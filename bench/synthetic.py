@@ -14,15 +14,20 @@ CV below 1e-3). The last line `f1_min=` is the lowest F1 of the first file.
 from __future__ import annotations
 
 import argparse
+import sys
 import warnings
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
-from scipy.sparse.csgraph import shortest_path
 
-from structure_learning import infer_structure
-from structure_learning.data.synthetic import synthetic_episodes
-from structure_learning.inference.packaged import pretrained_files
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.errors import classify  # noqa: E402
+from structure_learning import infer_structure  # noqa: E402
+from structure_learning.data.synthetic import synthetic_episodes  # noqa: E402
+from structure_learning.inference.packaged import pretrained_files  # noqa: E402
 
 
 def kinds(scenes: int, frames: int, seed: int):
@@ -42,16 +47,9 @@ def score(file: str, ep) -> tuple[float, int, int, Counter]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a base keypoint that never moves warns
             pred = np.asarray(infer_structure(x, checkpoint=file).adjacency) > 0
-        iu = np.triu_indices(k, 1)
-        p, y = pred[iu], truth[iu]
-        tp += int((p & y).sum())
-        fp += int((p & ~y).sum())
-        fn += int((~p & y).sum())
-        hops = shortest_path(truth.astype(float), unweighted=True)[iu]
-        d = np.linalg.norm(x[:, iu[0]] - x[:, iu[1]], axis=-1)
-        cv = d.std(0) / np.maximum(d.mean(0), 1e-12)
-        for h, rigid in zip(hops[p & ~y], cv[p & ~y] < 1e-3):
-            where[(int(h) if np.isfinite(h) else -1, bool(rigid))] += 1
+        t_, f_, n_, kinds = classify(truth, pred, x)
+        tp, fp, fn = tp + t_, fp + f_, fn + n_
+        where.update(kinds)
     return 2 * tp / max(2 * tp + fp + fn, 1), fp, fn, where
 
 
