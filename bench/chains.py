@@ -9,16 +9,23 @@ seeds s and s + 20), none of them from the generator the models were trained on.
 file, the single chains it gets wrong (n_links, seed, wrong pairs) and the wrong pairs over the
 two-chain scenes; the last line `wrong_pairs=` is the total of the first file. This is how the
 shipped seed was chosen among the seeds of its recipe (docs/models.md).
+
+Then, per file, the crowded scenes of `bench/scale.py` at small K (`crowded_scene`: K / 10
+chains of 10 keypoints side by side whose joints each swing by one sine, K = 10, 20, 50, 100,
+seeds 0-2): false and missed links per K. Those are the scenes where a model that reads a
+smoothly changing distance as a link (a slide, a link turning out of the image plane) takes the
+pairs across a joint.
 """
 
 from __future__ import annotations
 
 import argparse
+import warnings
 
 import numpy as np
 
 from structure_learning import infer_structure
-from structure_learning.data.synthetic import chain_adjacency
+from structure_learning.data.synthetic import chain_adjacency, crowded_scene
 from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.packaged import pretrained_files
 
@@ -41,6 +48,26 @@ def wrong_pairs(file: str) -> tuple[list[tuple[int, int, int]], int]:
     return single, pairs
 
 
+CROWDED_KS = (10, 20, 50, 100)
+
+
+def crowded(file: str, seeds: int = 3) -> list[tuple[int, int, int]]:
+    """(K, false links, missed links) over `seeds` crowded scenes of each K."""
+    out = []
+    for k in CROWDED_KS:
+        false = missed = 0
+        for seed in range(seeds):
+            x, truth = crowded_scene(k, 200, seed=seed)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # each chain's base keypoint never moves
+                pred = np.asarray(infer_structure(x, checkpoint=file).adjacency) > 0
+            upper = np.triu(np.ones((k, k), bool), 1)
+            false += int((pred & ~(truth > 0) & upper).sum())
+            missed += int((~pred & (truth > 0) & upper).sum())
+        out.append((k, false, missed))
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("files", nargs="*", help="packaged model files (.pt)")
@@ -50,6 +77,8 @@ def main() -> None:
     for file in files:
         single, pairs = wrong_pairs(file)
         print(f"{file}: single chains wrong {single or 'none'}; two-chain scenes: {pairs} pairs")
+        rows = ", ".join(f"K={k} {f} / {m}" for k, f, m in crowded(file))
+        print(f"{file}: crowded scenes, false / missed links over 3 seeds: {rows}")
         totals.append(sum(w for _, _, w in single) + pairs)
     print(f"wrong_pairs={totals[0]}")
 

@@ -58,9 +58,14 @@ def errors(run: Path, threshold: float | None = None) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("runs", nargs="+", help="run directories holding predictions.h5")
+    ap.add_argument("runs", nargs="*", help="run directories holding predictions.h5")
     ap.add_argument("--threshold", type=float, default=None)
     args = ap.parse_args(argv)
+    if not args.runs:  # `make bench` runs every script without arguments
+        print(
+            "bench/errors.py: no run directory given (python bench/errors.py RUN_DIR ...); skipped"
+        )
+        return 0
     for run in map(Path, args.runs):
         if not (run / "predictions.h5").is_file():
             print(f"{run}: no predictions.h5", file=sys.stderr)
