@@ -11,9 +11,13 @@ model_checkpoint:
   save_last: true
   auto_insert_metric_name: false
   enable_version_counter: false
+# patience as long as the default profile's 60 epochs: early stopping no longer ends a run
+# before its budget is spent (with 20, runs that sat on a plateau for 20 epochs were ended
+# before they left it: docs/results.md, "Early stopping ended runs on a plateau"); the best
+# validation epoch is still the one tested, and longer runs still stop after 60 idle epochs
 early_stopping:
   _target_: lightning.pytorch.callbacks.EarlyStopping
   monitor: val_f1_ap
   mode: max
-  patience: 20
+  patience: 60
   min_delta: 0.0

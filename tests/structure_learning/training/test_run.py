@@ -290,3 +290,13 @@ def test_feature_models_refuse_3d_keypoints_in_one_line(make_cfg, spatial_dir, m
     metrics, objects = train(make_cfg(model, *SPATIAL, *camera, data=spatial_dir))
     assert objects["datamodule"].tensors.keypoints.shape[-1] == 2
     assert "camera tilt 0-45" in metrics["corrupt"]
+
+
+@pytest.mark.parametrize("trainer", ["default", "quick"])
+def test_early_stopping_cannot_end_a_default_run_before_its_budget(trainer):
+    """Runs that sit on a plateau for 20 epochs leave it later (Table 5.2, lstm_jerk dynamic):
+    the default profiles train their whole budget and test the best validation epoch."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=[f"trainer={trainer}"])
+    assert cfg.callbacks.early_stopping.patience >= cfg.trainer.max_epochs
+    assert cfg.callbacks.model_checkpoint.monitor == cfg.callbacks.early_stopping.monitor
