@@ -56,12 +56,12 @@ def crowded(file: str, seeds: int = 3) -> list[tuple[int, int, int]]:
     out = []
     for k in CROWDED_KS:
         false = missed = 0
+        upper = np.triu(np.ones((k, k), bool), 1)
         for seed in range(seeds):
             x, truth = crowded_scene(k, 200, seed=seed)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # each chain's base keypoint never moves
                 pred = np.asarray(infer_structure(x, checkpoint=file).adjacency) > 0
-            upper = np.triu(np.ones((k, k), bool), 1)
             false += int((pred & ~(truth > 0) & upper).sum())
             missed += int((~pred & (truth > 0) & upper).sum())
         out.append((k, false, missed))

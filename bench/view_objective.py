@@ -34,9 +34,7 @@ def scene_objective(x: np.ndarray) -> float:
     mask = torch.ones(1, kp.shape[1], dtype=torch.bool)
     y, seen = views.normalised(kp, mask)
     theta = views.search(y, seen, mask)
-    t = y.shape[2]
-    frames = torch.linspace(0, t - 1, min(t, views.FRAMES)).round().long()
-    ends = views.pair_ends(y[:, :, frames], seen[:, :, frames], views.near_pairs(y, seen, mask))
+    ends = views.search_ends(y, seen, mask)
     return float(views.objective(theta[:, None], ends)[0, 0])
 
 

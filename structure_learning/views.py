@@ -423,14 +423,20 @@ def refine(theta: torch.Tensor, e: Ends) -> tuple[torch.Tensor, torch.Tensor]:
     return theta, best
 
 
+def search_ends(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> Ends:
+    """The pair ends the search reads (x from `normalised`): each keypoint's pairs with its
+    nearest partners, on FRAMES evenly spaced frames."""
+    t = x.shape[2]
+    frames = torch.linspace(0, t - 1, min(t, FRAMES), device=x.device).round().long()
+    return pair_ends(x[:, :, frames], seen[:, :, frames], near_pairs(x, seen, mask))
+
+
 def search(x: torch.Tensor, seen: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """The rectifying theta [B, 4] of each scene (x from `normalised`)."""
-    b, k, t, _ = x.shape
+    b, k = x.shape[:2]
     if k < 3:
         return x.new_zeros(b, 4)
-    frames = torch.linspace(0, t - 1, min(t, FRAMES), device=x.device).round().long()
-    xs, ss = x[:, :, frames], seen[:, :, frames]
-    ends = pair_ends(xs, ss, near_pairs(x, seen, mask))
+    ends = search_ends(x, seen, mask)
     # scenes whose near pairs are already as rigid as the floor allows stay as they are
     plain = objective(x.new_zeros(b, 1, 4), ends)[:, 0]
     theta = x.new_zeros(b, 4)
