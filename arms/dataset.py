@@ -65,7 +65,7 @@ def content_config(cfg: DictConfig | dict) -> dict:
 
     A camera that is off is left out, so such a file's config is that of a file made before
     the camera option existed; so are `max_joint_range: null`, `motion_scale: 1`,
-    `slide_law: sine` and `drive: track`.
+    `slide_law: sine`, `drive: track` and `dimensions: episode`.
     """
     d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
     if not (d.get("camera") or {}).get("enabled", False):
@@ -78,6 +78,8 @@ def content_config(cfg: DictConfig | dict) -> dict:
         d.pop("slide_law", None)
     if d.get("drive", "track") == "track":
         d.pop("drive", None)
+    if d.get("dimensions", "episode") == "episode":
+        d.pop("dimensions", None)
     return {k: v for k, v in d.items() if k not in RUN_KEYS}
 
 
@@ -117,6 +119,8 @@ def validate(cfg) -> None:
         raise UserError(f"max_joint_range={high} is below min_joint_range={low}")
     if not scale > 0:
         raise UserError(f"motion_scale={scale} must be positive")
+    if str(cfg.get("dimensions", "episode")) not in ("episode", "substructure"):
+        raise UserError(f"dimensions={cfg['dimensions']}; use episode or substructure")
     if not isinstance(cfg.get("free_base", False), bool):
         raise UserError(f"free_base={cfg['free_base']}; use true or false")
     amp, yaw = _base_motion(cfg)
@@ -231,6 +235,7 @@ def settings(cfg) -> Settings:
         dynamic=dyn,
         length_min=float(cfg["link_length"]["min"]),
         length_max=float(cfg["link_length"]["max"]),
+        dimensions_seed=_dimensions_seed(cfg),
         slide_amplitude=tuple(float(x) for x in cfg["slide_amplitude"]),
         slide_law=str(cfg.get("slide_law", "sine")),
         drive=str(cfg.get("drive", "track")),
@@ -248,6 +253,12 @@ def settings(cfg) -> Settings:
         pad_free=nz,
         pad_sites=NO * ns,
     )
+
+
+def _dimensions_seed(cfg) -> int | None:
+    """`dimensions`: 'episode' (each episode draws its sizes) or 'substructure' (one draw per
+    family and sub-structure, from the dataset seed)."""
+    return int(cfg["seed"]) if str(cfg.get("dimensions", "episode")) == "substructure" else None
 
 
 def is_spatial(cfg) -> bool:

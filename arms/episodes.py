@@ -7,6 +7,7 @@ task (families, sub-structures, seed) and the settings, never on the rest of its
 
 from __future__ import annotations
 
+import zlib
 from collections import deque
 from dataclasses import dataclass
 
@@ -45,6 +46,9 @@ class Settings:
     dynamic: bool = False
     length_min: float = 0.2
     length_max: float = 0.4
+    # None: every episode draws its own sizes (link lengths, brackets, shapes); a seed: every
+    # episode of one (family, sub-structure) takes the same sizes, drawn from this seed
+    dimensions_seed: int | None = None
     slide_amplitude: tuple[float, float] = (0.13, 0.18)  # of the longest link
     slide_law: str = "sine"  # arms.motion.SLIDE_LAWS: how a sliding link changes its length
     drive: str = "track"  # arms.motion.DRIVES: hinges track a tip path, or follow one sine each
@@ -166,12 +170,24 @@ def _placements(rng: np.random.Generator, reaches: list[float]) -> np.ndarray:
     return np.column_stack([xy, yaw])
 
 
+def _dimensions_rng(
+    st: Settings, family: str, substructure: str, rng: np.random.Generator
+) -> np.random.Generator:
+    """The generator an arm's sizes come from: the episode's own, or one per sub-structure."""
+    if st.dimensions_seed is None:
+        return rng
+    key = zlib.crc32(f"{family}/{substructure}".encode())
+    return np.random.default_rng([st.dimensions_seed, key])
+
+
 def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
     rng, T = dr.rng, st.T
     fams = [get_family(f) for f, _ in dr.task.arms]
     bps, dims = [], []
     for fam, (_, ee) in zip(fams, dr.task.arms):
-        dm = draw_dimensions(fam, rng, st.length_min, st.length_max)
+        dm = draw_dimensions(
+            fam, _dimensions_rng(st, fam.name, ee, rng), st.length_min, st.length_max
+        )
         dims.append(dm)
         bps.append(blueprint(fam, ee, dm))
     # a free base carries its workspace up to base_amplitude * reach away: space arms for it

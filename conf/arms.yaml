@@ -23,6 +23,9 @@ progress: true
 episodes_per_structure: ${oc.select:dataset.episodes_per_structure,125}
 T: 200                      # frames per episode
 fps: 50                     # frame rate (Hz)
+# sizes (link lengths, brackets, end-effector shapes): 'episode' draws them for every episode;
+# 'substructure' once per family and sub-structure (every episode of one shares them)
+dimensions: episode
 link_length:                # spine link lengths (m), uniform
   min: 0.2
   max: 0.4
