@@ -38,6 +38,9 @@ from arms.graphs import find_isomorphic_pair
 from arms.motion import DRIVES, SLIDE_LAWS
 from arms.schema import SPLIT_PARTS, Episodes, read_episodes, write_episodes
 
+# how an arm's sizes are drawn: for every episode, or once per family and sub-structure
+DIMENSIONS = ("episode", "substructure")
+
 #: config keys that change how a file is made, never what is in it
 RUN_KEYS = (
     "out",
@@ -119,8 +122,8 @@ def validate(cfg) -> None:
         raise UserError(f"max_joint_range={high} is below min_joint_range={low}")
     if not scale > 0:
         raise UserError(f"motion_scale={scale} must be positive")
-    if str(cfg.get("dimensions", "episode")) not in ("episode", "substructure"):
-        raise UserError(f"dimensions={cfg['dimensions']}; use episode or substructure")
+    if str(cfg.get("dimensions", "episode")) not in DIMENSIONS:
+        raise UserError(f"dimensions={cfg['dimensions']}; use one of {', '.join(DIMENSIONS)}")
     if not isinstance(cfg.get("free_base", False), bool):
         raise UserError(f"free_base={cfg['free_base']}; use true or false")
     amp, yaw = _base_motion(cfg)
