@@ -71,8 +71,11 @@ class Transformer(nn.Module):
             batch_first=True,
             norm_first=True,
         )
-        self.encoder = nn.TransformerEncoder(
-            layer, config.encoder_layers, enable_nested_tensor=False
+        # encoder_layers=0 leaves the LSTM embedding as it is (the ablation of the attention)
+        self.encoder = (
+            nn.TransformerEncoder(layer, config.encoder_layers, enable_nested_tensor=False)
+            if config.encoder_layers > 0
+            else None
         )
         self.norm = nn.LayerNorm(config.d_model)
         self.head = InnerProductHead(config.d_model, config.head_dim)
@@ -83,5 +86,6 @@ class Transformer(nn.Module):
         # xy, jerk: [B, K, T, 2]; psd: [B, K, F, 2]; mask: [B, K] bool, True = real keypoint
         # -> logits [B, K, K]; entries outside the valid block mean nothing
         h = self.proj(self.embed(xy, jerk, psd))  # [B, K, D]
-        h = self.encoder(h, src_key_padding_mask=~mask)
+        if self.encoder is not None:
+            h = self.encoder(h, src_key_padding_mask=~mask)
         return self.head(self.norm(h))

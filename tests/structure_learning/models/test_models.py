@@ -153,6 +153,20 @@ def test_transformer_is_padding_invariant():
     assert torch.allclose(_run(net, y)[0, :4, :4], ref[0, :4, :4], atol=1e-5)
 
 
+def test_transformer_without_encoder_layers_reads_each_pair_alone():
+    """encoder_layers=0 (the ablation of the attention): a pair's logit depends on its two
+    keypoints only; with the encoder, on the other keypoints too."""
+    x = _object_inputs(n_valid=(6, 6, 6))
+    y = {n: v.clone() for n, v in x.items()}
+    y["xy"][:, 5] += 0.5  # another keypoint moves
+    torch.manual_seed(0)
+    bare = build_model("transformer", hidden=8, d_model=16, head_dim=8, encoder_layers=0).eval()
+    assert bare.encoder is None
+    assert torch.allclose(_run(bare, x)[:, :5, :5], _run(bare, y)[:, :5, :5], atol=1e-6)
+    full = _small("transformer")
+    assert not torch.allclose(_run(full, x)[:, :5, :5], _run(full, y)[:, :5, :5], atol=1e-4)
+
+
 def test_the_registry_says_what_each_model_reads():
     from structure_learning.models import (
         PHYSICS_MODELS,
