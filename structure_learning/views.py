@@ -470,3 +470,61 @@ def _search(ends: Ends) -> torch.Tensor:
     starts = torch.gather(starts, 1, pick[..., None].expand(-1, -1, 4)).reshape(b * n, 4)
     theta, value = refine(starts, ends.take(rows.repeat_interleave(n)))
     return theta.reshape(b, n, 4)[rows, value.reshape(b, n).argmin(1)]
+
+
+#: a 2-D scene whose most rigid near pair, after `rectify_plane`, varies in length by more than
+#: exp(PROJECTED_FROM) times what the scene's own jitter gives a rigid pair is taken for 3-D
+#: motion seen through one camera: no map of a plane makes any of its parts rigid
+PROJECTED_FROM = 0.5
+JITTER_FRAMES = 8  # fewer frames than this: no jitter estimate, the scene counts as planar
+
+
+def jitter_variance(y: torch.Tensor, seen: torch.Tensor) -> torch.Tensor:
+    """The variance of white noise on each coordinate of each scene, from its keypoints' fourth
+    differences in time (a smooth motion's are far smaller; white noise gives 70 sigma^2):
+    y [B, K, T, 2] (any values where not seen), seen [B, K, T] -> [B] (the median of the squared
+    differences over 0.4549, the median of chi-squared with one degree of freedom)."""
+    ok = seen[..., 4:] & seen[..., 3:-1] & seen[..., 2:-2] & seen[..., 1:-3] & seen[..., :-4]
+    d4 = (
+        y[..., 4:, :]
+        - 4 * y[..., 3:-1, :]
+        + 6 * y[..., 2:-2, :]
+        - 4 * y[..., 1:-3, :]
+        + y[..., :-4, :]
+    )
+    sq = torch.where(ok[..., None], d4 * d4, torch.full_like(d4, math.nan))
+    out = torch.stack([torch.nanmedian(s.flatten()) for s in sq]) if len(sq) else sq.new_zeros(0)
+    return torch.nan_to_num(out, nan=0.0) / (70.0 * 0.4549)
+
+
+def planar_excess(y: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """How far the most rigid part of each 2-D scene is from rigid, in units of its own noise.
+
+    y: [B, K, T, 2] positions (NaN where missing), after `rectify_plane`; mask [B, K] ->
+    [B] log(var_t log d / expected), minimised over each keypoint's pairs with its NEAREST
+    nearest partners, where expected = 2 sigma^2 / mean(d)^2 is what white noise of the
+    scene's `jitter_variance` sigma^2 gives a rigid pair. About 0 (or below) where some pair
+    is rigid: a planar mechanism under any view, noisy or not. Far above 0 where none is: 3-D
+    motion through one camera turns every rigid part out of the image plane. -inf where the
+    scene has too few keypoints or frames to tell (it then counts as planar)."""
+    b, k, t = y.shape[:3]
+    out = torch.full((b,), -math.inf, dtype=torch.float64, device=y.device)
+    if k < 2 or t < JITTER_FRAMES:
+        return out
+    x = y.double()
+    seen = torch.isfinite(x).all(-1) & mask[:, :, None]
+    x = torch.where(seen[..., None], x, torch.zeros_like(x))
+    sigma2 = jitter_variance(x, seen)
+    i, j, ok = near_pairs(x, seen, mask)
+    rows = torch.arange(b, device=y.device)[:, None]
+    w = (seen[rows, i] & seen[rows, j] & ok[..., None]).double()  # [B, P, T]
+    n = w.sum(-1)
+    u = x[rows, i] - x[rows, j]
+    d = (u * u).sum(-1).clamp(min=1e-300).sqrt()
+    mean_d = (d * w).sum(-1) / n.clamp(min=1.0)
+    var = _variance(d.clamp(min=1e-300).log(), w, n.clamp(min=1.0))
+    expected = 2.0 * sigma2[:, None] / mean_d.clamp(min=1e-300) ** 2
+    ratio = ((var + 1e-14) / (expected + 1e-14)).log()
+    ratio = torch.where((n >= JITTER_FRAMES) & ok, ratio, torch.full_like(ratio, math.inf))
+    low = ratio.amin(-1)
+    return torch.where(torch.isfinite(low), low, out)

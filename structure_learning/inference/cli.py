@@ -6,6 +6,7 @@
     structure-learning predict FOLDER | 'GLOB' | FILE... --out-dir DIR [--jobs N] [...]
     structure-learning models
     structure-learning export RUN_DIR_OR_CKPT --out FILE.pt
+    structure-learning join PLANAR.pt PROJECTED.pt --out FILE.pt
 
 Problems with the user's input end with one line on stderr and exit code 2; with many files,
 one line per bad file (the others are done) and exit code 2 at the end.
@@ -118,6 +119,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument("source", metavar="RUN_DIR_OR_CKPT")
     e.add_argument("--out", metavar="FILE.pt", required=True)
+
+    j = sub.add_parser(
+        "join",
+        help="join two relational model files: one for planar scenes, one for projected 3-D",
+        description="Write one relational model file that reads 2-D scenes with a rigid part "
+        "(a planar mechanism under any view) with PLANAR's weights and the others (3-D motion "
+        "through one camera) with PROJECTED's; 3-D input goes to PLANAR's.",
+    )
+    j.add_argument("planar", metavar="PLANAR.pt")
+    j.add_argument("projected", metavar="PROJECTED.pt")
+    j.add_argument("--out", metavar="FILE.pt", required=True)
     return parser
 
 
@@ -279,6 +291,18 @@ def _export(args) -> int:
     return 0
 
 
+def _join(args) -> int:
+    from structure_learning.inference.packaged import join_projected
+    from structure_learning.inference.readers import InputError
+
+    try:
+        path, sha = join_projected(args.planar, args.projected, args.out)
+    except InputError as e:
+        return _fail(str(e))
+    print(f"wrote {path} (sha256 {sha})")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -286,7 +310,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return {"predict": _predict, "models": _models, "export": _export}[args.command](args)
+        return {"predict": _predict, "models": _models, "export": _export, "join": _join}[
+            args.command
+        ](args)
     except BrokenPipeError:  # `structure-learning predict ... | head`: the reader left
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1

@@ -15,7 +15,10 @@ A packaged model is a `torch.save`d dict of plain tensors and primitives only, s
     card            {"data", "kinematics", "seed", "trainer", "config_id", "run_time_s",
                      "threshold", "source", "exported", "versions"} (what the run said)
 
-`structure-learning export RUN_DIR_OR_CKPT --out FILE.pt` writes one from a training run.
+`structure-learning export RUN_DIR_OR_CKPT --out FILE.pt` writes one from a training run;
+`structure-learning join PLANAR.pt PROJECTED.pt --out FILE.pt` joins two relational files into
+one with `projected: true` (the second file's weights under `projected.`, its facts in
+card["projected"]).
 """
 
 from __future__ import annotations
@@ -252,4 +255,64 @@ def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path,
     out = Path(out)
     sha = save_packaged(packaged, out)
     load_packaged(out)  # what predict will do
+    return out, sha
+
+
+def join_projected(
+    planar: str | os.PathLike, projected: str | os.PathLike, out: str | os.PathLike
+) -> tuple[Path, str]:
+    """One relational model file from two: `planar`'s weights for every scene with a rigid part
+    and for 3-D input, `projected`'s for the 2-D scenes that no view makes rigid
+    (`RelationalConfig.projected`). Both must be relational files of one configuration with
+    view "rectify". Returns (path written, its sha256); ModelFileError (one line) otherwise."""
+    from structure_learning.models import build_model
+
+    a, b = load_packaged(planar), load_packaged(projected)
+    for m in (a, b):
+        if m.model != "relational":
+            raise ModelFileError(f"{m.path}: a {m.model} model; join takes two relational files")
+        if m.model_kwargs.get("projected"):
+            raise ModelFileError(f"{m.path} is joined already; join two single files")
+        if m.model_kwargs.get("view") != "rectify":
+            raise ModelFileError(
+                f"{m.path}: view {m.model_kwargs.get('view')!r}; join needs 'rectify'"
+            )
+    if a.model_kwargs != b.model_kwargs:
+        diff = sorted(
+            k
+            for k in set(a.model_kwargs) | set(b.model_kwargs)
+            if a.model_kwargs.get(k) != b.model_kwargs.get(k)
+        )
+        raise ModelFileError(
+            f"{a.path} and {b.path} differ in {', '.join(diff)}; join needs one configuration"
+        )
+    state = dict(a.state_dict)
+    state.update({f"projected.{k}": v for k, v in b.state_dict.items()})
+    joined = PackagedModel(
+        model=a.model,
+        model_kwargs={**a.model_kwargs, "projected": True},
+        feature_config=dict(a.feature_config),
+        state_dict=state,
+        input=dict(a.input),
+        train_command=a.train_command,
+        metrics=dict(a.metrics),
+        card={
+            **a.card,
+            "projected": {
+                "file_sha256": b.sha256,
+                "train_command": b.train_command,
+                "metrics": dict(b.metrics),
+                "source": b.card.get("source"),
+            },
+        },
+    )
+    try:
+        build_model(joined.model, **joined.model_kwargs).load_state_dict(state)
+    except (ValueError, RuntimeError, TypeError, KeyError) as e:
+        raise ModelFileError(
+            f"the joined weights do not rebuild the model: {_one_line(e)}"
+        ) from None
+    out = Path(out)
+    sha = save_packaged(joined, out)
+    load_packaged(out)
     return out, sha

@@ -25,7 +25,7 @@ before the options existed load unchanged; conf/model/relational.yaml selects th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -33,7 +33,7 @@ from torch import nn
 
 from structure_learning.models.candidates import candidate_pairs
 from structure_learning.pairs import ordered_pair_mask
-from structure_learning.views import rectify_plane
+from structure_learning.views import PROJECTED_FROM, planar_excess, rectify_plane
 
 EPS = 1e-6
 DISTANCE_SCALES = ("pair", "local", "scene")
@@ -86,10 +86,18 @@ class RelationalConfig:
     # not on training batches, where its search would cost more than the network.
     # 3-D input is used as it is (every feature is invariant to rotations in 3-D).
     view: str = "plane"
+    # a second set of the same network's weights for the 2-D scenes that no view makes rigid
+    # (3-D motion seen through one camera: `views.planar_excess` above `views.PROJECTED_FROM`);
+    # every other scene, and all 3-D input, goes through the first set. Its weights come from
+    # another trained file (`structure-learning join`); training never sets it (needs view
+    # "rectify", which finds the scenes' rigid parts)
+    projected: bool = False
 
     def __post_init__(self) -> None:
         if self.view not in VIEWS:
             raise ValueError(f"view must be one of {', '.join(VIEWS)}, not {self.view!r}")
+        if self.projected and self.view != "rectify":
+            raise ValueError("projected=true needs view 'rectify'")
         self.prediction_lags = tuple(float(x) for x in self.prediction_lags)
         if any(not 0.0 < x < 0.5 for x in self.prediction_lags):
             raise ValueError(
@@ -601,6 +609,7 @@ class Relational(nn.Module):
         # the candidate edges of each keypoint's `candidates` nearest partners (None: never)
         self.sparse_from = SPARSE_FROM
         self.candidates = CANDIDATES
+        self.projected = Relational(replace(config, projected=False)) if config.projected else None
 
     def uses_edge_list(self, k: int) -> bool:
         """Whether a scene of k keypoint slots goes through `edge_logits` (in eval mode, from
@@ -617,11 +626,35 @@ class Relational(nn.Module):
     def forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         # keypoints: [B, K, T, D] raw positions, D = 2 or 3 (NaN = missing); mask: [B, K]
         # -> logits [B, K, K]
+        if self.projected is not None and self.training:
+            raise RuntimeError(
+                "a model with projected=true is joined from two trained files "
+                "(structure-learning join), not trained"
+            )
         if self.config.view == "rectify" and keypoints.shape[-1] == 2 and not self.training:
             keypoints = rectify_plane(keypoints, mask)
+            if self.projected is not None:
+                return self._gated_forward(keypoints, mask)
+        return self._plain_forward(keypoints, mask)
+
+    def _plain_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         if self.uses_edge_list(keypoints.shape[1]):
             return self._sparse_forward(keypoints, mask)
         return self.dense_forward(keypoints, mask)
+
+    def _gated_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Rectified 2-D scenes: those with a rigid part through the first weights, the others
+        (`views.planar_excess` above `views.PROJECTED_FROM`) through `projected`'s."""
+        far = planar_excess(keypoints, mask) > PROJECTED_FROM
+        self.projected.sparse_from, self.projected.candidates = self.sparse_from, self.candidates
+        if not far.any():
+            return self._plain_forward(keypoints, mask)
+        if far.all():
+            return self.projected._plain_forward(keypoints, mask)
+        out = keypoints.new_empty(mask.shape + mask.shape[-1:])
+        out[~far] = self._plain_forward(keypoints[~far], mask[~far]).to(out.dtype)
+        out[far] = self.projected._plain_forward(keypoints[far], mask[far]).to(out.dtype)
+        return out
 
     def _sparse_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """`edge_logits` of each episode, in the layout of `dense_forward`: NOT_LINKED off the

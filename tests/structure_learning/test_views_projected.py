@@ -1,0 +1,178 @@
+"""Planar scenes and 3-D motion through one camera: `views.planar_excess`, the relational
+model's second set of weights for projected scenes (`projected: true`), and `join`."""
+
+import numpy as np
+import pytest
+import torch
+from helpers.scenes import chain3d, random_rotation
+
+from arms import camera
+from structure_learning import views
+from structure_learning.data.synthetic import planar_chain as chain
+from structure_learning.inference.cli import main as cli
+from structure_learning.inference.packaged import (
+    ModelFileError,
+    PackagedModel,
+    join_projected,
+    load_packaged,
+    save_packaged,
+)
+from structure_learning.inference.predictor import predictor_from_packaged
+from structure_learning.models.relational import Relational, RelationalConfig
+
+
+def excess(x: np.ndarray) -> float:
+    """planar_excess of one rectified scene [T, K, 2]."""
+    kp = torch.from_numpy(np.ascontiguousarray(x.swapaxes(0, 1))[None])
+    mask = torch.ones(1, x.shape[1], dtype=torch.bool)
+    return float(views.planar_excess(views.rectify_plane(kp, mask), mask)[0])
+
+
+def tilted_chain(seed: int = 1) -> np.ndarray:
+    x = chain(4, t=120, seed=seed)
+    view = camera.CameraView(tilt=45.0, azimuth=35.0, perspective=0.25)
+    centre, extent = camera.scene_frame(x)
+    return camera.project(x, view, centre, extent)
+
+
+def projected_chain(seed: int = 0) -> np.ndarray:
+    """A chain moving in 3-D, seen by an orthographic camera: [T, K, 2]."""
+    return (chain3d(4, t=150, seed=seed) @ random_rotation(seed).T)[..., :2]
+
+
+def with_noise(x: np.ndarray, sigma: float, seed: int = 0) -> np.ndarray:
+    """Gaussian noise of sigma times the scene's mean near-neighbour distance."""
+    d = np.linalg.norm(x[0, :, None] - x[0, None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    scale = d.min(1).mean()
+    return x + np.random.default_rng(seed).normal(0.0, sigma * scale, x.shape)
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.01, 0.03])
+def test_a_planar_scene_under_a_view_has_a_rigid_part_noisy_or_not(sigma):
+    assert excess(with_noise(tilted_chain(), sigma)) < views.PROJECTED_FROM
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("sigma", [0.0, 0.003])
+def test_3d_motion_through_one_camera_has_none(seed, sigma):
+    assert excess(with_noise(projected_chain(seed), sigma)) > views.PROJECTED_FROM
+
+
+def test_the_jitter_estimate_reads_the_noise_and_not_the_motion():
+    x = tilted_chain()
+    kp = torch.from_numpy(np.ascontiguousarray(x.swapaxes(0, 1))[None])
+    seen = torch.ones(kp.shape[:3], dtype=torch.bool)
+    clean = float(views.jitter_variance(kp, seen)[0])
+    noisy = float(
+        views.jitter_variance(
+            kp
+            + 0.01
+            * torch.randn(kp.shape, dtype=kp.dtype, generator=torch.Generator().manual_seed(0)),
+            seen,
+        )[0]
+    )
+    assert clean < 1e-3 * 0.01**2
+    assert noisy == pytest.approx(0.01**2, rel=0.15)
+
+
+def test_too_few_frames_or_missing_ones_count_as_planar_or_are_read_around():
+    x = projected_chain()
+    assert excess(x[:6]) == -np.inf  # too short to estimate the jitter: planar
+    holes = x.copy()
+    holes[::7, 1] = np.nan  # missing frames of one keypoint
+    assert excess(holes) > views.PROJECTED_FROM
+
+
+def tiny_config(**kw) -> RelationalConfig:
+    return RelationalConfig(hidden=8, message_layers=1, spectral_bands=4, view="rectify", **kw)
+
+
+def batch(*scenes: np.ndarray):
+    kp = torch.from_numpy(np.stack([s.swapaxes(0, 1) for s in scenes]).astype(np.float32))
+    return kp, torch.ones(kp.shape[:2], dtype=torch.bool)
+
+
+def test_projected_scenes_go_through_the_second_weights_and_planar_ones_do_not():
+    torch.manual_seed(0)
+    joined = Relational(tiny_config(projected=True)).eval()
+    plain = Relational(tiny_config()).eval()
+    plain.load_state_dict({k: v for k, v in joined.state_dict().items() if "projected." not in k})
+    with torch.no_grad():
+        joined.projected.out.bias.fill_(50.0)  # the second weights: every pair linked
+        planar = tilted_chain()[:, :5]
+        projected = projected_chain()[:120]
+        kp, mask = batch(planar, projected)
+        out = joined(kp, mask)
+        alone = plain(kp, mask)
+    k = kp.shape[1]
+    off = ~torch.eye(k, dtype=torch.bool)
+    assert torch.allclose(out[0], alone[0], atol=1e-5)  # planar: the first weights
+    assert (out[1][off] > 40).all()  # projected: the second
+    assert not (alone[1][off] > 40).all()
+    # 3-D input never goes to the second weights
+    kp3 = torch.cat([kp, torch.zeros_like(kp[..., :1])], -1)
+    with torch.no_grad():
+        assert torch.allclose(joined(kp3, mask), plain(kp3, mask), atol=1e-5)
+
+
+def test_a_joined_model_is_not_trained_and_needs_the_rectification():
+    net = Relational(tiny_config(projected=True))
+    kp, mask = batch(tilted_chain())
+    with pytest.raises(RuntimeError, match="join"):
+        net.train()(kp, mask)
+    with pytest.raises(ValueError, match="rectify"):
+        RelationalConfig(projected=True)
+
+
+def packaged_relational(path, seed: int, **kw):
+    torch.manual_seed(seed)
+    cfg = tiny_config()
+    kwargs = {f: getattr(cfg, f) for f in cfg.__dataclass_fields__}
+    kwargs.update(kw)
+    kwargs["prediction_lags"] = list(kwargs["prediction_lags"])
+    net = Relational(RelationalConfig(**kwargs))
+    model = PackagedModel(
+        model="relational",
+        model_kwargs=kwargs,
+        feature_config={},
+        state_dict=net.state_dict(),
+        input={"n_frames": 120, "k_max": None},
+        train_command=f"tiny {seed}",
+    )
+    save_packaged(model, path)
+    return path
+
+
+def test_join_writes_one_file_that_loads_safely_and_predicts(tmp_path):
+    a = packaged_relational(tmp_path / "planar.pt", 0)
+    b = packaged_relational(tmp_path / "projected.pt", 1)
+    out, _ = join_projected(a, b, tmp_path / "joined.pt")
+    joined = load_packaged(out)
+    assert joined.model_kwargs["projected"] is True
+    assert joined.card["projected"]["train_command"] == "tiny 1"
+    second = load_packaged(b).state_dict
+    assert all(torch.equal(joined.state_dict[f"projected.{k}"], v) for k, v in second.items())
+    p = predictor_from_packaged(joined).probabilities([tilted_chain(), projected_chain()[:120]])
+    assert [q.shape for q in p] == [(5, 5), (5, 5)]
+    assert all(np.isfinite(q).all() for q in p)
+
+
+def test_join_refuses_files_it_cannot_join(tmp_path, tiny_packaged, capsys):
+    a = packaged_relational(tmp_path / "planar.pt", 0)
+    wide = packaged_relational(tmp_path / "wide.pt", 1, hidden=16)
+    plane = packaged_relational(tmp_path / "plane.pt", 1, view="plane")
+    for other, words in [
+        (wide, "differ in hidden"),
+        (plane, "view 'plane'"),
+        (tiny_packaged, "join takes two relational files"),
+    ]:
+        with pytest.raises(ModelFileError, match=words):
+            join_projected(a, other, tmp_path / "x.pt")
+    joined, _ = join_projected(a, a, tmp_path / "j.pt")
+    with pytest.raises(ModelFileError, match="joined already"):
+        join_projected(joined, a, tmp_path / "x.pt")
+    assert cli(["join", str(a), str(tiny_packaged), "--out", str(tmp_path / "x.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "relational" in err
+    assert not (tmp_path / "x.pt").exists()
