@@ -47,9 +47,12 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
 	  overwrite=true $(ARGS)
 
-default-model: install ## retrain the shipped relational.pt (about 35 minutes on 2 cores)
-	@# its six training files: make dataset's fixed and dynamic arms, sliding links of another
-	@# law, hinges driven by one sine each, and the stiff chains (docs/results.md, issue 16)
+default-model: install ## retrain the shipped relational.pt (about 70 minutes on 2 cores)
+	@# two trainings of one network, joined into one file (docs/results.md, issue 16): the
+	@# weights for planar scenes (six training files: make dataset's fixed and dynamic arms,
+	@# sliding links of another law, hinges driven by one sine each, the stiff chains) and, for
+	@# 2-D scenes with no rigid part (3-D arms through one camera), the same six files and
+	@# spatial arms seen through tilted cameras
 	$(PY) -m arms dataset=fixed workers=0 overwrite=true
 	$(PY) -m arms dataset=dynamic workers=0 overwrite=true
 	$(PY) -m arms dataset=stiff workers=0 overwrite=true
@@ -57,13 +60,24 @@ default-model: install ## retrain the shipped relational.pt (about 35 minutes on
 	$(PY) -m arms dataset=fixed drive=joints out=data/fixed_joints.h5 workers=0 overwrite=true
 	$(PY) -m arms dataset=dynamic drive=joints slide_law=waves out=data/dynamic_joints_waves.h5 \
 	  workers=0 overwrite=true
+	$(PY) -m arms dataset=spatial_fixed camera=tilted out=data/spatial_fixed_tilted.h5 \
+	  workers=0 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
+	$(PY) -m arms combine data/fixed.h5 data/dynamic.h5 data/dynamic_waves.h5 data/stiff.h5 \
+	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
+	  out=data/default_mix_projected.h5 overwrite=true
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
 	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model
-	$(VENV)/bin/structure-learning export outputs/default_model \
-	  --out structure_learning/pretrained/relational.pt
+	$(PY) train.py model=relational data.file=default_mix_projected.h5 data.split=unseen \
+	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
+	  hydra.run.dir=outputs/default_model_projected
+	$(VENV)/bin/structure-learning export outputs/default_model --out outputs/default_model/planar.pt
+	$(VENV)/bin/structure-learning export outputs/default_model_projected \
+	  --out outputs/default_model_projected/projected.pt
+	$(VENV)/bin/structure-learning join outputs/default_model/planar.pt \
+	  outputs/default_model_projected/projected.pt --out structure_learning/pretrained/relational.pt
 
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
 	$(PY) train.py $(ARGS)
