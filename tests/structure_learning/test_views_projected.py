@@ -176,3 +176,19 @@ def test_join_refuses_files_it_cannot_join(tmp_path, tiny_packaged, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "relational" in err
     assert not (tmp_path / "x.pt").exists()
+
+
+def test_the_default_model_reads_3d_chains_through_one_camera():
+    """The shipped file holds projected weights, and they find every link of these chains (the
+    planar weights alone get one pair of seed 4 wrong)."""
+    from structure_learning import infer_structure
+    from structure_learning.data.synthetic import chain_adjacency
+    from structure_learning.inference.predictor import load_predictor
+
+    assert load_predictor().network.projected is not None
+    truth = chain_adjacency(4)
+    wrong = 0
+    for seed in range(6):
+        found = infer_structure(projected_chain(seed)).adjacency
+        wrong += int((found != truth).sum()) // 2
+    assert wrong == 0
