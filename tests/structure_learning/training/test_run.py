@@ -300,3 +300,16 @@ def test_early_stopping_cannot_end_a_default_run_before_its_budget(trainer):
         cfg = compose("train", overrides=[f"trainer={trainer}"])
     assert cfg.callbacks.early_stopping.patience >= cfg.trainer.max_epochs
     assert cfg.callbacks.model_checkpoint.monitor == cfg.callbacks.early_stopping.monitor
+
+
+def test_the_long_profile_is_the_default_with_more_epochs():
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        default = compose("train", overrides=["trainer=default"])
+        long = compose("train", overrides=["trainer=long"])
+    assert long.trainer.max_epochs > default.trainer.max_epochs
+    # it trains at least the default's budget before early stopping can end it
+    assert long.callbacks.early_stopping.patience >= default.trainer.max_epochs
+    a, b = (OmegaConf.to_container(c.trainer, resolve=False) for c in (long, default))
+    assert {k: v for k, v in a.items() if k != "max_epochs"} == {
+        k: v for k, v in b.items() if k != "max_epochs"
+    }
