@@ -240,20 +240,26 @@ def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path,
             "exported": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         },
     )
-    # the file must load back into a working network before it is written
+    return _write_checked(
+        packaged,
+        out,
+        lambda reason: CheckpointError(f"{ckpt}: its weights do not rebuild the model: {reason}"),
+    )
+
+
+def _write_checked(model: PackagedModel, out, fail) -> tuple[Path, str]:
+    """Write `model` to `out` once its weights rebuild a working network (else raise
+    `fail(one-line reason)`), and load the file back as predict will; (path, sha256)."""
     from structure_learning.features import feature_config
     from structure_learning.models import build_model
 
     try:
-        net = build_model(packaged.model, **packaged.model_kwargs)
-        net.load_state_dict(state)
-        feature_config(packaged.feature_config)
+        build_model(model.model, **model.model_kwargs).load_state_dict(model.state_dict)
+        feature_config(model.feature_config)
     except (ValueError, RuntimeError, TypeError, KeyError) as e:
-        raise CheckpointError(
-            f"{ckpt}: its weights do not rebuild the model: {_one_line(e)}"
-        ) from None
+        raise fail(_one_line(e)) from None
     out = Path(out)
-    sha = save_packaged(packaged, out)
+    sha = save_packaged(model, out)
     load_packaged(out)  # what predict will do
     return out, sha
 
@@ -265,7 +271,6 @@ def join_projected(
     and for 3-D input, `projected`'s for the 2-D scenes that no view makes rigid
     (`RelationalConfig.projected`). Both must be relational files of one configuration with
     view "rectify". Returns (path written, its sha256); ModelFileError (one line) otherwise."""
-    from structure_learning.models import build_model
 
     a, b = load_packaged(planar), load_packaged(projected)
     for m in (a, b):
@@ -306,13 +311,8 @@ def join_projected(
             },
         },
     )
-    try:
-        build_model(joined.model, **joined.model_kwargs).load_state_dict(state)
-    except (ValueError, RuntimeError, TypeError, KeyError) as e:
-        raise ModelFileError(
-            f"the joined weights do not rebuild the model: {_one_line(e)}"
-        ) from None
-    out = Path(out)
-    sha = save_packaged(joined, out)
-    load_packaged(out)
-    return out, sha
+    return _write_checked(
+        joined,
+        out,
+        lambda reason: ModelFileError(f"the joined weights do not rebuild the model: {reason}"),
+    )
