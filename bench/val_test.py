@@ -6,7 +6,7 @@ much of it carries over to the test split.
 Finds every finished run (metrics.json) under the given directories, groups them into cells
 (model, data, kinematics, config id) as the report does, and prints per cell the mean over its
 seeds of F1 and recall at the best validation epoch (the epoch whose weights are tested) and on
-the test split, and the recall lost between the two. On `data=unseen` the validation split holds
+the test split, the recall lost between the two, and the range of the tested epochs. On `data=unseen` the validation split holds
 the training topologies and the test split the unseen 5-link arm.
 """
 
@@ -27,13 +27,14 @@ def cell_rows(dirs: list[Path]) -> list[dict]:
     runs, _notes = find_runs(dirs)
     rows = []
     for cell in group_runs(runs):
-        val_f1, val_r, test_f1, test_r = [], [], [], []
+        val_f1, val_r, test_f1, test_r, epochs = [], [], [], [], []
         for run in cell.runs:
             m = run.metrics
             hist = {h["epoch"]: h for h in m.get("history", [])}
             best = hist.get(m.get("best_epoch"))
             if best is None or "val_recall" not in best:
                 continue
+            epochs.append(int(m["best_epoch"]))
             val_f1.append(best["val_f1"])
             val_r.append(best["val_recall"])
             test_f1.append(m["test"]["f1"])
@@ -51,6 +52,7 @@ def cell_rows(dirs: list[Path]) -> list[dict]:
                 "test_f1": 100 * float(np.mean(test_f1)),
                 "val_recall": 100 * float(np.mean(val_r)),
                 "test_recall": 100 * float(np.mean(test_r)),
+                "best_epochs": (min(epochs), max(epochs)),
             }
         )
     return rows
@@ -70,14 +72,15 @@ def main(argv=None) -> int:
         return 0
     print(
         "| model | data | kinematics | config | n | val F1 | test F1 "
-        "| val recall | test recall | recall lost |"
+        "| val recall | test recall | recall lost | best epochs |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
             f"| {r['model']} | {r['data']} | {r['kinematics']} | `{r['config']}` | {r['n']} "
             f"| {r['val_f1']:.2f} | {r['test_f1']:.2f} | {r['val_recall']:.2f} "
-            f"| {r['test_recall']:.2f} | {r['val_recall'] - r['test_recall']:.2f} |"
+            f"| {r['test_recall']:.2f} | {r['val_recall'] - r['test_recall']:.2f} "
+            f"| {r['best_epochs'][0]}-{r['best_epochs'][1]} |"
         )
     return 0
 

@@ -41,8 +41,9 @@ def test_cells_average_the_best_epoch_against_the_test_split(tmp_path, capsys):
     assert r["n"] == 2
     assert r["val_f1"] == pytest.approx(85.0) and r["test_f1"] == pytest.approx(75.0)
     assert r["val_recall"] == pytest.approx(95.0) and r["test_recall"] == pytest.approx(85.0)
+    assert r["best_epochs"] == (1, 2)
     assert val_test.main([str(tmp_path)]) == 0
-    assert "| 95.00 | 85.00 | 10.00 |" in capsys.readouterr().out
+    assert "| 95.00 | 85.00 | 10.00 | 1-2 |" in capsys.readouterr().out
 
 
 def test_runs_without_a_validation_history_are_left_out(tmp_path, capsys):
