@@ -10,9 +10,19 @@ net:
   feedforward: 128
   head_dim: 64
   dropout: 0.0
+  # the keypoint embedding: the LSTM branches' outputs at every step (25 time steps of the
+  # stride-8 x-y and jerk, 30 PSD bins), flattened; `final` is each branch's last hidden state
+  # (the recipe until 2026-12-19): docs/results.md, "The transformer's embedding"
+  embed: sequence
+  steps: 25
+  bins: 30
+  head_scale: 10.0     # initial scale of the inner-product head's logits (was 5)
 batch_size: 16         # episodes
 eval_batch_size: 64
 group_by_episode: false
+# each keypoint left out of a training scene with this probability (its pairs leave the loss, at
+# least 3 stay; a fresh draw every batch): the same arms in other company (augment.remove)
+remove: 0.2
 lr: 1.0e-3
 weight_decay: 1.0e-4
 scheduler: cosine

@@ -1,10 +1,15 @@
 """Masked LSTM + multi-head self-attention transformer (thesis 4.2.2.1), an object-level model.
 
 Each keypoint is embedded by shared LSTM branches (time: x-y and jerk; frequency: PSD), the two
-summaries are concatenated and projected, three self-attention encoder layers with a
+branches' outputs are concatenated and projected, three self-attention encoder layers with a
 key-padding mask contextualise them (no positional encoding, so the model is
 permutation-equivariant), and an inner product of projected embeddings gives a symmetric
 K x K logit matrix.
+
+The keypoint embedding is either each branch's last hidden state (`embed: final`) or its
+outputs at every step, flattened (`embed: sequence`, the recipe): the attention compares two
+keypoints through their embeddings only, and a last state keeps too little of where a keypoint
+was when (docs/results.md, "The transformer's embedding").
 """
 
 from __future__ import annotations
@@ -29,6 +34,58 @@ class TransformerConfig:
     feedforward: int = 128
     head_dim: int = 64  # size of the vectors whose inner products are the logits
     dropout: float = 0.0
+    # the keypoint embedding: "final" (each branch's last hidden state) or "sequence" (each
+    # branch's outputs at `steps` time steps and `bins` frequency bins, flattened)
+    embed: str = "final"
+    steps: int = 25  # sequence: time steps kept (the outputs averaged into this many bins)
+    bins: int = 30  # sequence: frequency bins kept (the same)
+    head_scale: float = 5.0  # initial scale s of the inner-product head's logits
+
+    def __post_init__(self) -> None:
+        if self.embed not in EMBEDS:
+            raise ValueError(f"model.net.embed='{self.embed}'; use one of {', '.join(EMBEDS)}")
+        if self.steps < 1 or self.bins < 1:
+            raise ValueError(
+                f"model.net.steps and bins must be at least 1, got {self.steps}, {self.bins}"
+            )
+        if self.head_scale <= 0:
+            raise ValueError(f"model.net.head_scale must be above 0, got {self.head_scale}")
+
+
+EMBEDS = ("final", "sequence")
+
+
+class SequenceBranches(nn.Module):
+    """The thesis' two LSTM branches of one keypoint, their outputs at every step kept: the time
+    branch's at `steps` steps, the frequency branch's at `bins` bins (each sequence averaged
+    into that many equal bins, so other clip lengths give the same size), flattened."""
+
+    def __init__(self, hidden: int, layers: int, dropout: float, steps: int, bins: int):
+        super().__init__()
+        self.time = nn.LSTM(
+            4, hidden, layers, batch_first=True, dropout=dropout if layers > 1 else 0.0
+        )
+        self.freq = nn.LSTM(
+            2, hidden, layers, batch_first=True, dropout=dropout if layers > 1 else 0.0
+        )
+        self.steps, self.bins = steps, bins
+        self.out_features = hidden * (steps + bins)
+
+    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
+        # xy, jerk: [U, K, T, 2]; psd: [U, K, F, 2] -> [U, K, hidden * (steps + bins)]
+        u, k, t, _ = xy.shape
+        time, _ = self.time(torch.cat([xy, jerk], -1).reshape(u * k, t, 4))
+        freq, _ = self.freq(psd.reshape(u * k, psd.shape[2], 2))
+        parts = [_bins(time, self.steps), _bins(freq, self.bins)]
+        return torch.cat([p.reshape(u, k, -1) for p in parts], -1)
+
+
+def _bins(x: torch.Tensor, n: int) -> torch.Tensor:
+    """[N, L, C] -> [N, n, C]: the mean over each of n equal bins of the L steps (the identity
+    when L == n)."""
+    if x.shape[1] == n:
+        return x
+    return F.adaptive_avg_pool1d(x.transpose(1, 2), n).transpose(1, 2)
 
 
 class InnerProductHead(nn.Module):
@@ -61,7 +118,12 @@ class Transformer(nn.Module):
     def __init__(self, config: TransformerConfig):
         super().__init__()
         self.config = config
-        self.embed = KeypointBranches(config.hidden, config.layers, config.dropout)
+        if config.embed == "sequence":
+            self.embed = SequenceBranches(
+                config.hidden, config.layers, config.dropout, config.steps, config.bins
+            )
+        else:
+            self.embed = KeypointBranches(config.hidden, config.layers, config.dropout)
         self.proj = nn.Linear(self.embed.out_features, config.d_model)
         layer = nn.TransformerEncoderLayer(
             config.d_model,
@@ -78,7 +140,7 @@ class Transformer(nn.Module):
             else None
         )
         self.norm = nn.LayerNorm(config.d_model)
-        self.head = InnerProductHead(config.d_model, config.head_dim)
+        self.head = InnerProductHead(config.d_model, config.head_dim, config.head_scale)
 
     def forward(
         self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor, mask: torch.Tensor

@@ -101,18 +101,20 @@ def build_datamodule(
         seed=int(cfg.seed),
         corrupt=_container(cfg.get("corrupt")),
         # model.copies: turned copies of the training episodes, a training choice of the model
-        augment={
-            **(_container(cfg.get("augment")) or {}),
-            "copies": int(cfg.model.get("copies", 0)),
-        },
+        augment=_augment(cfg),
         # models of raw positions read 3-D keypoints too; the feature models x-y only
         dims=(2, 3) if reads_positions_only(name) else (2,),
     )
     try:
-        augmenting = augment_spec(_container(cfg.get("augment"))).active
+        spec = augment_spec(_augment(cfg))
     except ValueError as err:
         raise DataError(str(err)) from None
-    if augmenting and not reads_positions_only(name):
+    # an object-level feature model (the transformer) sees each batch through its mask, so
+    # removed keypoints reach it; every other option changes raw positions its features do not
+    # read again
+    if MODEL_LEVEL[name] == "object" and not reads_positions_only(name):
+        spec = dataclasses.replace(spec, remove=0.0)
+    if spec.active and not reads_positions_only(name):
         raise DataError(
             f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "
             f"such as relational; model {name} reads features: corrupt the training part once "
@@ -125,6 +127,16 @@ def build_datamodule(
             group_by_episode=bool(cfg.model.get("group_by_episode", False)),
         )
     return ObjectDataModule(**kwargs)
+
+
+def _augment(cfg: DictConfig) -> dict:
+    """The `augment` options with the model's own training choices: `model.copies` (turned
+    copies of the training episodes) and `model.remove` (each keypoint left out of a training
+    scene with this probability, unless `augment.remove` is set)."""
+    aug = {**(_container(cfg.get("augment")) or {}), "copies": int(cfg.model.get("copies", 0))}
+    if not aug.get("remove") and cfg.model.get("remove"):
+        aug["remove"] = float(cfg.model.remove)
+    return aug
 
 
 def _features(cfg: DictConfig, ckpt: dict | None) -> dict:

@@ -29,8 +29,8 @@ def _pair_inputs():
     }
 
 
-def _small(name):
-    kw = {"hidden": 8}
+def _small(name, **extra):
+    kw = {"hidden": 8, **extra}
     if name == "lstm_context":
         kw.update(k_max=8, context_hidden=4)
     if name == "transformer":
@@ -120,14 +120,16 @@ def _run(net, x):
     return net(x["xy"], x["jerk"], x["psd"], x["mask"])
 
 
-def test_transformer_is_symmetric():
-    logits = _run(_small("transformer"), _object_inputs())
+@pytest.mark.parametrize("embed", ["final", "sequence"])
+def test_transformer_is_symmetric(embed):
+    logits = _run(_small("transformer", embed=embed), _object_inputs())
     assert logits.shape == (B, K, K)
     assert torch.equal(logits, logits.transpose(1, 2))
 
 
-def test_transformer_is_permutation_equivariant():
-    net = _small("transformer")
+@pytest.mark.parametrize("embed", ["final", "sequence"])
+def test_transformer_is_permutation_equivariant(embed):
+    net = _small("transformer", embed=embed)
     x = _object_inputs(n_valid=(6, 6, 6))
     perm = torch.tensor([3, 0, 5, 1, 4, 2])
     y = {n: v[:, perm] for n, v in x.items()}
@@ -137,8 +139,9 @@ def test_transformer_is_permutation_equivariant():
     assert ref.std() > 1e-4
 
 
-def test_transformer_is_padding_invariant():
-    net = _small("transformer")
+@pytest.mark.parametrize("embed", ["final", "sequence"])
+def test_transformer_is_padding_invariant(embed):
+    net = _small("transformer", embed=embed)
     x = _object_inputs(n_valid=(4, 6, 5))
     ref = _run(net, x)
     big = {n: torch.cat([v, torch.zeros_like(v[:, :3])], 1) for n, v in x.items()}  # K 6 -> 9

@@ -313,3 +313,34 @@ def test_the_long_profile_is_the_default_with_more_epochs():
     assert {k: v for k, v in a.items() if k != "max_epochs"} == {
         k: v for k, v in b.items() if k != "max_epochs"
     }
+
+
+def test_the_transformer_trains_on_scenes_with_keypoints_left_out(make_cfg):
+    """model.remove: every training batch leaves keypoints out through the mask (a fresh draw
+    per batch, at least 3 kept); validation and test scenes stay whole. The options that change
+    raw positions still refuse a feature model."""
+    from structure_learning.training.run import build_datamodule
+
+    dm = build_datamodule(make_cfg("transformer", "model.remove=0.5"))
+    dm.setup("fit")
+    whole = dm.tensors.valid
+    kept, total = 0, 0
+    for batch in [b for _ in range(3) for b in dm.train_dataloader()]:
+        ep = batch["episode"]
+        assert (batch["mask"] <= whole[ep]).all()  # only real keypoints are left out
+        assert (batch["mask"].sum(1) >= torch.minimum(whole[ep].sum(1), torch.tensor(3))).all()
+        kept, total = kept + int(batch["mask"].sum()), total + int(whole[ep].sum())
+    assert 0 < kept < total
+    for batch in dm.val_dataloader():
+        assert torch.equal(batch["mask"], dm.tensors.valid[batch["episode"]])
+    dm0 = build_datamodule(make_cfg("transformer", "model.remove=0"))
+    dm0.setup("fit")
+    for batch in dm0.train_dataloader():
+        assert torch.equal(batch["mask"], dm0.tensors.valid[batch["episode"]])
+    for model, option in (
+        ("transformer", "augment.noise=0.02"),
+        ("lstm_baseline", "augment.remove=0.2"),
+    ):
+        with pytest.raises(DataError, match="reads features") as err:
+            build_datamodule(make_cfg(model, option))
+        assert "\n" not in str(err.value)
