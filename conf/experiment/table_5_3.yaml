@@ -10,6 +10,13 @@ defaults:
   - override /data: multi
   - override /model: transformer
 
+# Two-arm scenes start the transformer's head at scale 5 (the recipe's 10 elsewhere): there the
+# start at s = 10, every pair near logit s + b, lasted 30 epochs and ended 9 points lower
+# (fixed seed 0: 69.86 against 78.56; docs/results.md, "The transformer's embedding")
+model:
+  net:
+    head_scale: 5.0
+
 hydra:
   sweeper:
     params:

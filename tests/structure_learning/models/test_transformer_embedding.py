@@ -73,3 +73,13 @@ def test_the_transformer_recipe():
     # 25 steps are the x-y and jerk signals at the shared stride, 30 bins the Welch PSD
     assert 200 // cfg.features.stride == net.steps
     assert cfg.features.nperseg // 2 + 1 == net.bins
+
+
+def test_two_arm_scenes_start_the_head_at_scale_5():
+    """Table 5.3 starts the head at scale 5 (docs/results.md, "The transformer's embedding"):
+    from 10, two-arm scenes sat at the all-linked start for 30 epochs and scored 9 points lower."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["experiment=table_5_3"])
+    assert cfg.model.name == "transformer"
+    net = cfg.model.net
+    assert (net.embed, net.head_scale, cfg.model.remove) == ("sequence", 5.0, 0.2)
