@@ -4,13 +4,18 @@ the thesis' LSTM branches (time: x-y and jerk; frequency: PSD) of a pair and of 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
 class LSTMEncoder(nn.Module):
-    """Stacked LSTM over a sequence; returns the last layer's final hidden state."""
+    """Stacked LSTM over a sequence; returns the last layer's final hidden state, or with
+    `steps` its outputs at every step, averaged into `steps` equal bins (so other sequence
+    lengths give the same size) and flattened."""
 
-    def __init__(self, in_channels: int, hidden: int, layers: int, dropout: float = 0.0):
+    def __init__(
+        self, in_channels: int, hidden: int, layers: int, dropout: float = 0.0, steps=None
+    ):
         super().__init__()
         self.lstm = nn.LSTM(
             in_channels,
@@ -19,12 +24,17 @@ class LSTMEncoder(nn.Module):
             batch_first=True,
             dropout=dropout if layers > 1 else 0.0,
         )
-        self.out_features = hidden
+        self.steps = steps
+        self.out_features = hidden * (steps or 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        # x: [N, L, C] -> [N, hidden]
-        _, (h, _) = self.lstm(x)
-        return h[-1]
+        # x: [N, L, C] -> [N, hidden] (or [N, hidden * steps])
+        out, (h, _) = self.lstm(x)
+        if self.steps is None:
+            return h[-1]
+        if out.shape[1] != self.steps:  # the mean over each of `steps` equal bins
+            out = F.adaptive_avg_pool1d(out.transpose(1, 2), self.steps).transpose(1, 2)
+        return out.flatten(1)
 
 
 def mlp(in_features: int, hidden: int, layers: int, out_features: int, dropout: float = 0.0):
@@ -56,11 +66,12 @@ class _Branches(nn.Module):
 
     members = 1
 
-    def __init__(self, hidden: int, layers: int, dropout: float):
+    def __init__(self, hidden: int, layers: int, dropout: float, steps=None, bins=None):
         super().__init__()
-        self.time = LSTMEncoder(4 * self.members, hidden, layers, dropout)
-        self.freq = LSTMEncoder(2 * self.members, hidden, layers, dropout)
-        self.out_features = 2 * hidden
+        # steps, bins: keep each branch's outputs at every step (LSTMEncoder), not its last state
+        self.time = LSTMEncoder(4 * self.members, hidden, layers, dropout, steps)
+        self.freq = LSTMEncoder(2 * self.members, hidden, layers, dropout, bins)
+        self.out_features = self.time.out_features + self.freq.out_features
 
 
 class PairBranches(_Branches):

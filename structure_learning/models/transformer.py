@@ -55,39 +55,6 @@ class TransformerConfig:
 EMBEDS = ("final", "sequence")
 
 
-class SequenceBranches(nn.Module):
-    """The thesis' two LSTM branches of one keypoint, their outputs at every step kept: the time
-    branch's at `steps` steps, the frequency branch's at `bins` bins (each sequence averaged
-    into that many equal bins, so other clip lengths give the same size), flattened."""
-
-    def __init__(self, hidden: int, layers: int, dropout: float, steps: int, bins: int):
-        super().__init__()
-        self.time = nn.LSTM(
-            4, hidden, layers, batch_first=True, dropout=dropout if layers > 1 else 0.0
-        )
-        self.freq = nn.LSTM(
-            2, hidden, layers, batch_first=True, dropout=dropout if layers > 1 else 0.0
-        )
-        self.steps, self.bins = steps, bins
-        self.out_features = hidden * (steps + bins)
-
-    def forward(self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor) -> torch.Tensor:
-        # xy, jerk: [U, K, T, 2]; psd: [U, K, F, 2] -> [U, K, hidden * (steps + bins)]
-        u, k, t, _ = xy.shape
-        time, _ = self.time(torch.cat([xy, jerk], -1).reshape(u * k, t, 4))
-        freq, _ = self.freq(psd.reshape(u * k, psd.shape[2], 2))
-        parts = [_bins(time, self.steps), _bins(freq, self.bins)]
-        return torch.cat([p.reshape(u, k, -1) for p in parts], -1)
-
-
-def _bins(x: torch.Tensor, n: int) -> torch.Tensor:
-    """[N, L, C] -> [N, n, C]: the mean over each of n equal bins of the L steps (the identity
-    when L == n)."""
-    if x.shape[1] == n:
-        return x
-    return F.adaptive_avg_pool1d(x.transpose(1, 2), n).transpose(1, 2)
-
-
 class InnerProductHead(nn.Module):
     """logits[i, j] = s * <u_i, u_j> + b with u = W h / |W h|: an inner product of unit vectors
     with a learnt scale s and bias b, symmetric by construction.
@@ -118,12 +85,14 @@ class Transformer(nn.Module):
     def __init__(self, config: TransformerConfig):
         super().__init__()
         self.config = config
-        if config.embed == "sequence":
-            self.embed = SequenceBranches(
-                config.hidden, config.layers, config.dropout, config.steps, config.bins
-            )
-        else:
-            self.embed = KeypointBranches(config.hidden, config.layers, config.dropout)
+        seq = config.embed == "sequence"
+        self.embed = KeypointBranches(
+            config.hidden,
+            config.layers,
+            config.dropout,
+            config.steps if seq else None,
+            config.bins if seq else None,
+        )
         self.proj = nn.Linear(self.embed.out_features, config.d_model)
         layer = nn.TransformerEncoderLayer(
             config.d_model,

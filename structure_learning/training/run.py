@@ -90,6 +90,7 @@ def build_datamodule(
     name = cfg.model.name
     if name not in MODEL_LEVEL:
         raise DataError(f"unknown model '{name}'; known models: {', '.join(MODELS)}")
+    aug = _augment(cfg)
     kwargs = dict(
         path=dataset_path(cfg),
         split=str(cfg.data.split),
@@ -101,12 +102,12 @@ def build_datamodule(
         seed=int(cfg.seed),
         corrupt=_container(cfg.get("corrupt")),
         # model.copies: turned copies of the training episodes, a training choice of the model
-        augment=_augment(cfg),
+        augment=aug,
         # models of raw positions read 3-D keypoints too; the feature models x-y only
         dims=(2, 3) if reads_positions_only(name) else (2,),
     )
     try:
-        spec = augment_spec(_augment(cfg))
+        spec = augment_spec(aug)
     except ValueError as err:
         raise DataError(str(err)) from None
     # an object-level feature model (the transformer) sees each batch through its mask, so

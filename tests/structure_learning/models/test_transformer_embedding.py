@@ -6,7 +6,7 @@ from helpers.configs import CONF_DIR
 from hydra import compose, initialize_config_dir
 
 from structure_learning.models import build_model
-from structure_learning.models.transformer import SequenceBranches
+from structure_learning.models.blocks import KeypointBranches
 
 SMALL = dict(hidden=8, d_model=16, feedforward=16, head_dim=8, heads=2)
 
@@ -24,7 +24,7 @@ def test_sequence_embedding_keeps_every_step_and_bin():
     """Each step's block of the embedding is the LSTM's output at that step: a change at the
     last step leaves every earlier block as it was and changes the last one."""
     torch.manual_seed(0)
-    emb = SequenceBranches(hidden=8, layers=1, dropout=0.0, steps=24, bins=9).eval()
+    emb = KeypointBranches(hidden=8, layers=1, dropout=0.0, steps=24, bins=9).eval()
     xy, jerk, psd = _inputs()
     ref = emb(xy, jerk, psd)
     assert ref.shape == (2, 5, 8 * (24 + 9))
