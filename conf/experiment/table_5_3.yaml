@@ -10,12 +10,10 @@ defaults:
   - override /data: multi
   - override /model: transformer
 
-# Two-arm scenes start the transformer's head at scale 5 (the recipe's 10 elsewhere): there the
-# start at s = 10, every pair near logit s + b, lasted 30 epochs and ended 9 points lower
-# (fixed seed 0: 69.86 against 78.56; docs/results.md, "The transformer's embedding")
-model:
-  net:
-    head_scale: 5.0
+# The transformer's recipe as elsewhere. (Until session 10 two-arm scenes started the head at
+# scale 5: from 10 they sat at the all-linked start for 30 epochs. The embedding norm ended that
+# start, and from 10 seed 0 scores 80.43 / 79.50 against 79.45 / 78.58 from 5; docs/results.md,
+# "The transformer's start")
 
 hydra:
   sweeper:

@@ -17,6 +17,13 @@ net:
   steps: 25
   bins: 30
   head_scale: 10.0     # initial scale of the inner-product head's logits (was 5)
+  # each keypoint's projected embedding layer-normed before the encoder (session 10): at the
+  # projection's scale the untrained encoder gave a scene's keypoints nearly one vector
+  embed_norm: true
+# the model's reading of the input signals, over `features`: the PSD on a log scale (its
+# min-max range over the training part otherwise leaves 99 % of the values in the lowest 6 %)
+features:
+  log_psd: true
 batch_size: 16         # episodes
 eval_batch_size: 64
 group_by_episode: false

@@ -9,7 +9,9 @@ K x K logit matrix.
 The keypoint embedding is either each branch's last hidden state (`embed: final`) or its
 outputs at every step, flattened (`embed: sequence`, the recipe): the attention compares two
 keypoints through their embeddings only, and a last state keeps too little of where a keypoint
-was when (docs/results.md, "The transformer's embedding").
+was when (docs/results.md, "The transformer's embedding"). With `embed_norm` (the recipe) the
+projected embedding is layer-normed before the encoder, so that the untrained encoder does not
+wash a scene's keypoints into one vector (docs/results.md, "The transformer's start").
 """
 
 from __future__ import annotations
@@ -40,6 +42,11 @@ class TransformerConfig:
     steps: int = 25  # sequence: time steps kept (the outputs averaged into this many bins)
     bins: int = 30  # sequence: frequency bins kept (the same)
     head_scale: float = 5.0  # initial scale s of the inner-product head's logits
+    # layer-norm each keypoint's projected embedding before the encoder (the recipe): at the
+    # projection's own scale (|W e| about 0.3) the untrained encoder's sublayers, whose outputs
+    # have the scale of a layer norm (about 8), wash out what tells a scene's keypoints apart,
+    # and every pair starts near logit s + b (the all-linked start)
+    embed_norm: bool = False
 
     def __post_init__(self) -> None:
         if self.embed not in EMBEDS:
@@ -94,6 +101,7 @@ class Transformer(nn.Module):
             config.bins if seq else None,
         )
         self.proj = nn.Linear(self.embed.out_features, config.d_model)
+        self.embed_norm = nn.LayerNorm(config.d_model) if config.embed_norm else None
         layer = nn.TransformerEncoderLayer(
             config.d_model,
             config.heads,
@@ -117,6 +125,8 @@ class Transformer(nn.Module):
         # xy, jerk: [B, K, T, 2]; psd: [B, K, F, 2]; mask: [B, K] bool, True = real keypoint
         # -> logits [B, K, K]; entries outside the valid block mean nothing
         h = self.proj(self.embed(xy, jerk, psd))  # [B, K, D]
+        if self.embed_norm is not None:
+            h = self.embed_norm(h)
         if self.encoder is not None:
             h = self.encoder(h, src_key_padding_mask=~mask)
         return self.head(self.norm(h))

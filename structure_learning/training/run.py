@@ -141,10 +141,19 @@ def _augment(cfg: DictConfig) -> dict:
 
 
 def _features(cfg: DictConfig, ckpt: dict | None) -> dict:
-    """cfg.features; a checkpoint to evaluate (`ckpt`, loaded) brings the ranges of
-    `scaling: dataset` fitted on its own training data (the DataModule fits them on the
+    """cfg.features with the model's own reading of them (`model.features`, e.g. the
+    transformer's log PSD) over it; a checkpoint to evaluate (`ckpt`, loaded) brings the ranges
+    of `scaling: dataset` fitted on its own training data (the DataModule fits them on the
     training part otherwise)."""
     features = OmegaConf.to_container(cfg.features, resolve=True)
+    own = _container(cfg.model.get("features")) or {}
+    unknown = sorted(set(own) - set(features))
+    if unknown:
+        raise DataError(
+            f"model.features.{unknown[0]} is not a feature setting; use one of "
+            f"{', '.join(sorted(features))}"
+        )
+    features.update(own)
     if ckpt is not None and features.get("fitted_ranges") is None:
         info = ckpt.get("structure_learning")
         theirs = info.get("features") if isinstance(info, dict) else None

@@ -120,16 +120,19 @@ def _run(net, x):
     return net(x["xy"], x["jerk"], x["psd"], x["mask"])
 
 
-@pytest.mark.parametrize("embed", ["final", "sequence"])
+EMBEDDINGS = [{"embed": "final"}, {"embed": "sequence"}, {"embed": "sequence", "embed_norm": True}]
+
+
+@pytest.mark.parametrize("embed", EMBEDDINGS)
 def test_transformer_is_symmetric(embed):
-    logits = _run(_small("transformer", embed=embed), _object_inputs())
+    logits = _run(_small("transformer", **embed), _object_inputs())
     assert logits.shape == (B, K, K)
     assert torch.equal(logits, logits.transpose(1, 2))
 
 
-@pytest.mark.parametrize("embed", ["final", "sequence"])
+@pytest.mark.parametrize("embed", EMBEDDINGS)
 def test_transformer_is_permutation_equivariant(embed):
-    net = _small("transformer", embed=embed)
+    net = _small("transformer", **embed)
     x = _object_inputs(n_valid=(6, 6, 6))
     perm = torch.tensor([3, 0, 5, 1, 4, 2])
     y = {n: v[:, perm] for n, v in x.items()}
@@ -139,9 +142,9 @@ def test_transformer_is_permutation_equivariant(embed):
     assert ref.std() > 1e-4
 
 
-@pytest.mark.parametrize("embed", ["final", "sequence"])
+@pytest.mark.parametrize("embed", EMBEDDINGS)
 def test_transformer_is_padding_invariant(embed):
-    net = _small("transformer", embed=embed)
+    net = _small("transformer", **embed)
     x = _object_inputs(n_valid=(4, 6, 5))
     ref = _run(net, x)
     big = {n: torch.cat([v, torch.zeros_like(v[:, :3])], 1) for n, v in x.items()}  # K 6 -> 9

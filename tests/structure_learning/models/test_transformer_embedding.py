@@ -61,25 +61,60 @@ def test_head_scale_sets_the_initial_scale_of_the_logits():
     assert net.head.log_scale.exp().item() == pytest.approx(20.0)
 
 
+def _scene(seed, b=4, k=8, t=25, f=30):
+    """Inputs like a scene's scaled signals: keypoints near each other on one path, jerk and
+    log PSD about one level."""
+    g = torch.Generator().manual_seed(seed)
+    path = torch.cumsum(0.05 * torch.randn(b, 1, t, 2, generator=g), 2)
+    xy = path + 0.3 * torch.rand(b, k, 1, 2, generator=g)
+    xy = xy + 0.05 * torch.randn(b, k, t, 2, generator=g)
+    jerk = 0.3 + 0.06 * torch.randn(b, k, t, 2, generator=g)
+    psd = -0.35 + 0.45 * torch.rand(b, k, f, 2, generator=g)
+    return xy, jerk, psd, torch.ones(b, k, dtype=torch.bool)
+
+
+def _start_spread(seed, **kw):
+    """The spread of the untrained network's logits over a scene's pairs (mean over scenes)."""
+    torch.manual_seed(seed)
+    net = build_model("transformer", embed="sequence", head_scale=10.0, **kw).eval()
+    with torch.no_grad():
+        logits = net(*_scene(seed))
+    iu = torch.triu_indices(8, 8, 1)
+    return float(logits[:, iu[0], iu[1]].std(1).mean())
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_embedding_norm_keeps_a_scenes_keypoints_apart_at_the_start(seed):
+    """The all-linked start (docs/results.md, "The transformer's start"): at the projection's
+    own scale the untrained encoder gives every keypoint of a scene nearly one vector, so every
+    pair starts at the same logit; layer-normed embeddings start apart (about 100 times the
+    spread), and the head has something to learn from in the first epoch."""
+    plain, normed = _start_spread(seed), _start_spread(seed, embed_norm=True)
+    assert plain < 1e-3
+    assert normed > 20 * plain
+
+
 def test_the_transformer_recipe():
-    """What moved the transformer (docs/results.md, "The transformer's embedding"): the LSTM
-    branches' outputs at every step, a head that starts at scale 10, keypoints left out of the
-    training scenes; undoing one of them fails here."""
+    """What moved the transformer (docs/results.md, "The transformer's embedding" and "The
+    transformer's start"): the LSTM branches' outputs at every step, a head that starts at
+    scale 10, keypoints left out of the training scenes, the embedding layer-normed before the
+    encoder, the PSD on a log scale; undoing one of them fails here."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["model=transformer"])
     net = cfg.model.net
     assert (net.embed, net.steps, net.bins, net.head_scale) == ("sequence", 25, 30, 10.0)
+    assert net.embed_norm is True and cfg.model.features.log_psd is True
     assert cfg.model.remove == 0.2
     # 25 steps are the x-y and jerk signals at the shared stride, 30 bins the Welch PSD
     assert 200 // cfg.features.stride == net.steps
     assert cfg.features.nperseg // 2 + 1 == net.bins
 
 
-def test_two_arm_scenes_start_the_head_at_scale_5():
-    """Table 5.3 starts the head at scale 5 (docs/results.md, "The transformer's embedding"):
-    from 10, two-arm scenes sat at the all-linked start for 30 epochs and scored 9 points lower."""
+def test_two_arm_scenes_train_the_transformer_of_the_recipe():
+    """Table 5.3 trains the recipe's transformer (docs/results.md, "The transformer's start"):
+    with the embedding norm, two-arm scenes no longer need the head to start at scale 5."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", overrides=["experiment=table_5_3"])
-    assert cfg.model.name == "transformer"
-    net = cfg.model.net
-    assert (net.embed, net.head_scale, cfg.model.remove) == ("sequence", 5.0, 0.2)
+        table = compose("train", overrides=["experiment=table_5_3"])
+        plain = compose("train", overrides=["model=transformer"])
+    assert table.model.name == "transformer"
+    assert table.model == plain.model

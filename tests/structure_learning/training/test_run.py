@@ -344,3 +344,15 @@ def test_the_transformer_trains_on_scenes_with_keypoints_left_out(make_cfg):
         with pytest.raises(DataError, match="reads features") as err:
             build_datamodule(make_cfg(model, option))
         assert "\n" not in str(err.value)
+
+
+def test_a_model_reads_the_features_its_config_names(make_cfg):
+    """model.features goes over `features` for that model only (the transformer's log PSD),
+    and reaches the DataModule and so the checkpoint; an unknown setting is one line."""
+    from structure_learning.training.run import build_datamodule
+
+    assert build_datamodule(make_cfg("transformer")).features["log_psd"] is True
+    assert build_datamodule(make_cfg("lstm_freq_jerk")).features["log_psd"] is False
+    with pytest.raises(DataError, match="model.features.psd_log is not a feature setting") as err:
+        build_datamodule(make_cfg("transformer", "+model.features.psd_log=true"))
+    assert "\n" not in str(err.value)
