@@ -7,8 +7,9 @@ For each K, one episode of T frames (a random planar chain) goes through the who
 path of `structure-learning predict` (normalisation, features, network, symmetrisation) for
 `transformer` (object level: one forward pass for all K keypoints), `lstm_freq_jerk` and
 `lstm_context` (pair level: one sample per pair, K (K - 1) / 2 of them). The networks are
-randomly initialised with their default configs (the timing does not depend on the weights);
-`lstm_context` is built with k_max = K. Timing is CPU seconds of the process on one torch
+randomly initialised with the settings their training uses (`net` and `features` of
+conf/model/NAME.yaml; the timing does not depend on the weights); `lstm_context` is built with
+k_max = K. Timing is CPU seconds of the process on one torch
 thread by default (`--clock cpu --threads 1`: steady on a machine shared with other work;
 `--clock wall` for elapsed time, always on `--device cuda`). Prints a table of seconds
 (fastest of a few runs), the growth exponent of each model's time over K (least squares on
@@ -20,9 +21,11 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
 from structure_learning.data.synthetic import side_by_side_chains
 from structure_learning.inference.packaged import PackagedModel
@@ -30,6 +33,7 @@ from structure_learning.inference.predictor import predictor_from_packaged
 from structure_learning.models import build_model
 
 MODELS = ("transformer", "lstm_freq_jerk", "lstm_context")
+CONF = Path(__file__).resolve().parent.parent / "conf" / "model"
 
 
 def random_chain(k: int, t: int, seed: int = 0) -> np.ndarray:
@@ -37,11 +41,26 @@ def random_chain(k: int, t: int, seed: int = 0) -> np.ndarray:
     return side_by_side_chains(k, t, seed=seed, link_length=(0.5, 1))
 
 
+def trained_settings(name: str) -> tuple[dict, dict]:
+    """(net settings, feature settings) of a training run of NAME: conf/model/NAME.yaml's `net`,
+    and conf/train.yaml's `features` with the model's own over them (ranges of `scaling:
+    dataset` stand in for those a run fits: the timing does not depend on them)."""
+    cfg = OmegaConf.to_container(OmegaConf.load(CONF / f"{name}.yaml"), resolve=True)
+    net = {k: v for k, v in (cfg.get("net") or {}).items() if v is not None}
+    shared = OmegaConf.load(CONF.parent / "train.yaml").features
+    features = {**OmegaConf.to_container(shared, resolve=True), **(cfg.get("features") or {})}
+    if features.get("scaling") == "dataset" and not features.get("fitted_ranges"):
+        features["fitted_ranges"] = {"xy": [-1.0, 1.0], "jerk": [-0.1, 0.1], "psd": [0.0, 1.0]}
+    return net, features
+
+
 def predictor(name: str, k: int, device: str):
-    kwargs = {"k_max": k} if name == "lstm_context" else {}
+    kwargs, features = trained_settings(name)
+    if name == "lstm_context":
+        kwargs["k_max"] = k
     net = build_model(name, **kwargs)
     packaged = PackagedModel(
-        model=name, model_kwargs=kwargs, feature_config={}, state_dict=net.state_dict()
+        model=name, model_kwargs=kwargs, feature_config=features, state_dict=net.state_dict()
     )
     return predictor_from_packaged(packaged).to(device)
 

@@ -13,6 +13,14 @@ For each 2-D file (the test part of its unseen split, noise as in `bench/files.p
 Prints the 5 %, 50 % and 95 % quantiles of both over the scenes, and the share of scenes above
 PROJECTED_FROM (docs/results.md, "Projected spatial arms in training" and "One file for
 planar and projected scenes").
+
+    python bench/view_objective.py FILES --smooth 1 15 --rank 1 2 3
+
+prints, instead, a variant of the cue tried on 2026-12-18 (session 10) for noisy scenes: the
+log lengths averaged over W frames before their variance (white noise's variance falls by W,
+a smooth change of length does not), against 2 sigma^2 / (W mean(d)^2), at the R-th most rigid
+near pair (R = 1, W = 1 is `planar_excess`). Its 5 / 50 / 95 % quantiles and the share above
+PROJECTED_FROM, per (W, R).
 """
 
 from __future__ import annotations
@@ -46,17 +54,83 @@ def scene_objective(x: np.ndarray) -> tuple[float, float]:
     return float(views.objective(theta[:, None], ends)[0, 0]), excess
 
 
+def smoothed_excess(y: torch.Tensor, mask: torch.Tensor, window: int, rank: int) -> float:
+    """`views.planar_excess` of one rectified scene y [1, K, T, 2] (NaN where missing) with the
+    log lengths averaged over `window` frames first, read at the `rank`-th most rigid near pair."""
+    t = y.shape[2]
+    x = y.double()
+    seen = torch.isfinite(x).all(-1) & mask[:, :, None]
+    x = torch.where(seen[..., None], x, torch.zeros_like(x))
+    sigma2 = views.jitter_variance(x, seen)
+    i, j, ok = views.near_pairs(x, seen, mask)
+    rows = torch.arange(1)[:, None]
+    w = (seen[rows, i] & seen[rows, j] & ok[..., None]).double()  # [1, P, T]
+    u = x[rows, i] - x[rows, j]
+    d = (u * u).sum(-1).clamp(min=1e-300).sqrt()
+    mean_d = (d * w).sum(-1) / w.sum(-1).clamp(min=1.0)
+    kernel = torch.ones(1, 1, window, dtype=torch.float64)
+    p = w.shape[1]
+    s = torch.nn.functional.conv1d((d.log() * w).reshape(-1, 1, t), kernel).reshape(1, p, -1)
+    c = torch.nn.functional.conv1d(w.reshape(-1, 1, t), kernel).reshape(1, p, -1)
+    full = (c >= window - 0.5).double()  # windows with every frame seen
+    s = s / c.clamp(min=1.0)
+    n = full.sum(-1)
+    m = (s * full).sum(-1) / n.clamp(min=1.0)
+    var = (((s - m[..., None]) ** 2) * full).sum(-1) / (n - 1).clamp(min=1.0)
+    expected = 2.0 * sigma2[:, None] / mean_d.clamp(min=1e-300) ** 2 / window
+    ratio = ((var + 1e-14) / (expected + 1e-14)).log()
+    ratio = torch.where((n >= views.JITTER_FRAMES) & ok, ratio, torch.full_like(ratio, np.inf))
+    value = float(ratio.sort(-1).values[0, min(rank, p) - 1])
+    return value if np.isfinite(value) else -np.inf
+
+
+def rectified_scene(x: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+    """x [T, K, 2] -> the scene after `rectify_plane`'s search, [1, K, T, 2], and its mask."""
+    kp = torch.as_tensor(x, dtype=torch.float64).permute(1, 0, 2)[None]
+    mask = torch.ones(1, kp.shape[1], dtype=torch.bool)
+    y, seen = views.normalised(kp, mask)
+    theta = views.search(y, seen, mask)
+    r = views.apply(theta[:, None], y[:, None])[:, 0]
+    return torch.where(seen[..., None], r, torch.full_like(r, np.nan)), mask
+
+
+def smoothed(files: list[str], args) -> int:
+    print(f"{'file':28s} noise  (W, R): excess q05 q50 q95, share above {views.PROJECTED_FROM}")
+    for f in files:
+        for noise in args.noise:
+            scenes = test_scenes(Path(f), "unseen", args.episodes, noise, 0)
+            if scenes[0][0].shape[-1] != 2:
+                print(f"{Path(f).name:28s} 3-D keypoints: no view search; skipped")
+                break
+            rect = [rectified_scene(x) for x, _ in scenes]
+            cells = []
+            for w in args.smooth:
+                for r in args.rank:
+                    v = np.array([smoothed_excess(y, m, w, r) for y, m in rect])
+                    q = np.quantile(v, [0.05, 0.5, 0.95])
+                    share = 100 * float((v > views.PROJECTED_FROM).mean())
+                    cells.append(f"({w},{r}) {q[0]:.2f} {q[1]:.2f} {q[2]:.2f} {share:.0f} %")
+            print(f"{Path(f).name:28s} {noise:5.3f}  " + " | ".join(cells))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("files", nargs="*", help="default: the camera files of data/ that exist")
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.01, 0.03])
     ap.add_argument("--episodes", type=int, default=125)
+    ap.add_argument("--smooth", type=int, nargs="+", default=None, help="windows W (frames)")
+    ap.add_argument("--rank", type=int, nargs="+", default=[1], help="R-th most rigid pair")
     args = ap.parse_args(argv)
+    if args.smooth and (min(args.smooth) < 1 or min(args.rank) < 1):
+        ap.error("--smooth and --rank take whole numbers from 1")
     torch.set_num_threads(1)
     files = args.files or [str(f) for f in DEFAULT_FILES if f.is_file()]
     if not files:
         print("bench/view_objective.py: no dataset files (make dataset); skipped")
         return 0
+    if args.smooth:
+        return smoothed(files, args)
     print(f"{'file':28s} noise  objective q05 q50 q95    excess q05 q50 q95   projected")
     for f in files:
         for noise in args.noise:
