@@ -41,15 +41,21 @@ DATA = Path(__file__).resolve().parent.parent / "data"
 DEFAULT_FILES = [DATA / n for n in ("fixed.h5", "fixed_tilted.h5", "spatial_fixed_tilted.h5")]
 
 
-def scene_objective(x: np.ndarray) -> tuple[float, float]:
-    """x [T, K, 2] -> (the search's objective at its chosen map, planar_excess there)."""
+def rectified_scene(x: np.ndarray, ends: bool = False):
+    """x [T, K, 2] -> the scene after `rectify_plane`'s search, [1, K, T, 2] (NaN where
+    missing), and its mask; with `ends`, also the map found and the search's pair ends."""
     kp = torch.as_tensor(x, dtype=torch.float64).permute(1, 0, 2)[None]
     mask = torch.ones(1, kp.shape[1], dtype=torch.bool)
     y, seen = views.normalised(kp, mask)
     theta = views.search(y, seen, mask)
-    ends = views.search_ends(y, seen, mask)
-    rectified = views.apply(theta[:, None], y[:, None])[:, 0]
-    rectified = torch.where(seen[..., None], rectified, torch.full_like(rectified, np.nan))
+    r = views.apply(theta[:, None], y[:, None])[:, 0]
+    r = torch.where(seen[..., None], r, torch.full_like(r, np.nan))
+    return (r, mask, theta, views.search_ends(y, seen, mask)) if ends else (r, mask)
+
+
+def scene_objective(x: np.ndarray) -> tuple[float, float]:
+    """x [T, K, 2] -> (the search's objective at its chosen map, planar_excess there)."""
+    rectified, mask, theta, ends = rectified_scene(x, ends=True)
     excess = float(views.planar_excess(rectified, mask)[0])
     return float(views.objective(theta[:, None], ends)[0, 0]), excess
 
@@ -84,33 +90,29 @@ def smoothed_excess(y: torch.Tensor, mask: torch.Tensor, window: int, rank: int)
     return value if np.isfinite(value) else -np.inf
 
 
-def rectified_scene(x: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    """x [T, K, 2] -> the scene after `rectify_plane`'s search, [1, K, T, 2], and its mask."""
-    kp = torch.as_tensor(x, dtype=torch.float64).permute(1, 0, 2)[None]
-    mask = torch.ones(1, kp.shape[1], dtype=torch.bool)
-    y, seen = views.normalised(kp, mask)
-    theta = views.search(y, seen, mask)
-    r = views.apply(theta[:, None], y[:, None])[:, 0]
-    return torch.where(seen[..., None], r, torch.full_like(r, np.nan)), mask
-
-
-def smoothed(files: list[str], args) -> int:
-    print(f"{'file':28s} noise  (W, R): excess q05 q50 q95, share above {views.PROJECTED_FROM}")
+def planar_scenes(files: list[str], args):
+    """(file name, noise, test scenes) of each 2-D file and noise level; 3-D files are skipped."""
     for f in files:
         for noise in args.noise:
             scenes = test_scenes(Path(f), "unseen", args.episodes, noise, 0)
             if scenes[0][0].shape[-1] != 2:
                 print(f"{Path(f).name:28s} 3-D keypoints: no view search; skipped")
                 break
-            rect = [rectified_scene(x) for x, _ in scenes]
-            cells = []
-            for w in args.smooth:
-                for r in args.rank:
-                    v = np.array([smoothed_excess(y, m, w, r) for y, m in rect])
-                    q = np.quantile(v, [0.05, 0.5, 0.95])
-                    share = 100 * float((v > views.PROJECTED_FROM).mean())
-                    cells.append(f"({w},{r}) {q[0]:.2f} {q[1]:.2f} {q[2]:.2f} {share:.0f} %")
-            print(f"{Path(f).name:28s} {noise:5.3f}  " + " | ".join(cells))
+            yield Path(f).name, noise, scenes
+
+
+def smoothed(files: list[str], args) -> int:
+    print(f"{'file':28s} noise  (W, R): excess q05 q50 q95, share above {views.PROJECTED_FROM}")
+    for name, noise, scenes in planar_scenes(files, args):
+        rect = [rectified_scene(x) for x, _ in scenes]
+        cells = []
+        for w in args.smooth:
+            for r in args.rank:
+                v = np.array([smoothed_excess(y, m, w, r) for y, m in rect])
+                q = np.quantile(v, [0.05, 0.5, 0.95])
+                share = 100 * float((v > views.PROJECTED_FROM).mean())
+                cells.append(f"({w},{r}) {q[0]:.2f} {q[1]:.2f} {q[2]:.2f} {share:.0f} %")
+        print(f"{name:28s} {noise:5.3f}  " + " | ".join(cells))
     return 0
 
 
@@ -132,20 +134,15 @@ def main(argv=None) -> int:
     if args.smooth:
         return smoothed(files, args)
     print(f"{'file':28s} noise  objective q05 q50 q95    excess q05 q50 q95   projected")
-    for f in files:
-        for noise in args.noise:
-            scenes = test_scenes(Path(f), "unseen", args.episodes, noise, 0)
-            if scenes[0][0].shape[-1] != 2:
-                print(f"{Path(f).name:28s} 3-D keypoints: no view search; skipped")
-                break
-            v = np.array([scene_objective(x) for x, _ in scenes])
-            q = np.quantile(v[:, 0], [0.05, 0.5, 0.95])
-            e = np.quantile(v[:, 1], [0.05, 0.5, 0.95])
-            share = float((v[:, 1] > views.PROJECTED_FROM).mean())
-            print(
-                f"{Path(f).name:28s} {noise:5.3f} {q[0]:7.2f} {q[1]:6.2f} {q[2]:6.2f}   "
-                f"{e[0]:7.2f} {e[1]:6.2f} {e[2]:6.2f}   {100 * share:6.1f} %"
-            )
+    for name, noise, scenes in planar_scenes(files, args):
+        v = np.array([scene_objective(x) for x, _ in scenes])
+        q = np.quantile(v[:, 0], [0.05, 0.5, 0.95])
+        e = np.quantile(v[:, 1], [0.05, 0.5, 0.95])
+        share = float((v[:, 1] > views.PROJECTED_FROM).mean())
+        print(
+            f"{name:28s} {noise:5.3f} {q[0]:7.2f} {q[1]:6.2f} {q[2]:6.2f}   "
+            f"{e[0]:7.2f} {e[1]:6.2f} {e[2]:6.2f}   {100 * share:6.1f} %"
+        )
     return 0
 
 
