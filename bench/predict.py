@@ -7,8 +7,8 @@ For each K, one episode of T frames (a random planar chain) goes through the who
 path of `structure-learning predict` (normalisation, features, network, symmetrisation) for
 `transformer` (object level: one forward pass for all K keypoints), `lstm_freq_jerk` and
 `lstm_context` (pair level: one sample per pair, K (K - 1) / 2 of them). The networks are
-randomly initialised with the settings their training uses (`net` and `features` of
-conf/model/NAME.yaml; the timing does not depend on the weights); `lstm_context` is built with
+randomly initialised with the settings their training uses (the train config with
+`model=NAME`: its `net`, and its features with the model's own over them; the timing does not depend on the weights); `lstm_context` is built with
 k_max = K. Timing is CPU seconds of the process on one torch
 thread by default (`--clock cpu --threads 1`: steady on a machine shared with other work;
 `--clock wall` for elapsed time, always on `--device cuda`). Prints a table of seconds
@@ -33,7 +33,7 @@ from structure_learning.inference.predictor import predictor_from_packaged
 from structure_learning.models import build_model
 
 MODELS = ("transformer", "lstm_freq_jerk", "lstm_context")
-CONF = Path(__file__).resolve().parent.parent / "conf" / "model"
+CONF = Path(__file__).resolve().parent.parent / "conf"
 
 
 def random_chain(k: int, t: int, seed: int = 0) -> np.ndarray:
@@ -42,13 +42,18 @@ def random_chain(k: int, t: int, seed: int = 0) -> np.ndarray:
 
 
 def trained_settings(name: str) -> tuple[dict, dict]:
-    """(net settings, feature settings) of a training run of NAME: conf/model/NAME.yaml's `net`,
-    and conf/train.yaml's `features` with the model's own over them (ranges of `scaling:
-    dataset` stand in for those a run fits: the timing does not depend on them)."""
-    cfg = OmegaConf.to_container(OmegaConf.load(CONF / f"{name}.yaml"), resolve=True)
-    net = {k: v for k, v in (cfg.get("net") or {}).items() if v is not None}
-    shared = OmegaConf.load(CONF.parent / "train.yaml").features
-    features = {**OmegaConf.to_container(shared, resolve=True), **(cfg.get("features") or {})}
+    """(net settings, feature settings) of a training run of NAME: the train config composed
+    with `model=NAME`, its `net` and its features as a run reads them
+    (`structure_learning.training.run.feature_settings`); ranges of `scaling: dataset` stand in
+    for those a run fits (the timing does not depend on them)."""
+    from hydra import compose, initialize_config_dir
+
+    from structure_learning.training.run import feature_settings
+
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("train", overrides=[f"model={name}"])
+    net = {k: v for k, v in OmegaConf.to_container(cfg.model.net).items() if v is not None}
+    features = feature_settings(cfg)
     if features.get("scaling") == "dataset" and not features.get("fitted_ranges"):
         features["fitted_ranges"] = {"xy": [-1.0, 1.0], "jerk": [-0.1, 0.1], "psd": [0.0, 1.0]}
     return net, features

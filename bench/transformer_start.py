@@ -43,8 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     overrides = list(sys.argv[1:] if argv is None else argv)
     from hydra.errors import HydraException
 
-    from structure_learning.training.lightning_module import StructureModule
-    from structure_learning.training.run import _output_bias, build_datamodule, model_kwargs
+    from structure_learning.training.run import build_datamodule, build_module
 
     try:
         with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
@@ -61,35 +60,38 @@ def main(argv: list[str] | None = None) -> int:
     import lightning as L
 
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
-    m = cfg.model
-    module = StructureModule(
-        model=m.name,
-        model_kwargs=model_kwargs(cfg, dm.k_max),
-        features=dict(dm.features),
-        k_max=dm.k_max,
-        output_bias=_output_bias(m.get("output_bias"), dm),
-    )
+    module = build_module(cfg, dm)
     net = module.net.eval()
+    # the network's own forward pass, read stage by stage
+    seen: dict[str, torch.Tensor] = {}
+
+    def keep(name: str, which: str = "output"):
+        def hook(_module, inputs, output):
+            seen[name] = inputs[0] if which == "input" else output
+
+        return hook
+
+    stages = [("embedding", net.proj, "input"), ("projection", net.proj, "output")]
+    if net.embed_norm is not None:
+        stages.append(("embed norm", net.embed_norm, "output"))
+    if net.encoder is not None:
+        stages.append(("encoder", net.encoder, "output"))
+    stages.append(("head vectors", net.head.proj, "output"))
+    for name, part, which in stages:
+        part.register_forward_hook(keep(name, which))
     batch = next(iter(dm.val_dataloader()))
     mask = batch["mask"]
     print(f"{' '.join(BASE + overrides)}: {mask.shape[0]} validation scenes, untrained")
     with torch.no_grad():
-        e = net.embed(batch["xy"], batch["jerk"], batch["psd"])
-        _stage("embedding", e, mask)
-        h = net.proj(e)
-        _stage("projection", h, mask)
-        print(
-            f"{'':12s} |projection| {h.norm(dim=-1)[mask].mean():.3f} (a layer norm's: "
-            f"{h.shape[-1] ** 0.5:.1f})"
-        )
-        if getattr(net, "embed_norm", None) is not None:
-            h = net.embed_norm(h)
-            _stage("embed norm", h, mask)
-        if net.encoder is not None:
-            h = net.encoder(h, src_key_padding_mask=~mask)
-            _stage("encoder", h, mask)
-        _stage("head vectors", net.head.proj(net.norm(h)), mask)
         logits = module(batch)
+    for name, _part, _which in stages:
+        _stage(name, seen[name], mask)
+        if name == "projection":
+            h = seen[name]
+            print(
+                f"{'':12s} |projection| {h.norm(dim=-1)[mask].mean():.3f} (a layer norm's: "
+                f"{h.shape[-1] ** 0.5:.1f})"
+            )
     k = mask.shape[1]
     iu = torch.triu_indices(k, k, 1)
     pairs = mask[:, iu[0]] & mask[:, iu[1]]

@@ -94,7 +94,7 @@ def build_datamodule(
     kwargs = dict(
         path=dataset_path(cfg),
         split=str(cfg.data.split),
-        features=_features(cfg, ckpt),
+        features=feature_settings(cfg, ckpt),
         batch_size=int(cfg.model.batch_size),
         eval_batch_size=cfg.model.get("eval_batch_size"),
         num_workers=int(cfg.loader.num_workers),
@@ -140,7 +140,7 @@ def _augment(cfg: DictConfig) -> dict:
     return aug
 
 
-def _features(cfg: DictConfig, ckpt: dict | None) -> dict:
+def feature_settings(cfg: DictConfig, ckpt: dict | None = None) -> dict:
     """cfg.features with the model's own reading of them (`model.features`, e.g. the
     transformer's log PSD) over it; a checkpoint to evaluate (`ckpt`, loaded) brings the ranges
     of `scaling: dataset` fitted on its own training data (the DataModule fits them on the
@@ -212,6 +212,25 @@ def _output_bias(value, dm) -> float | None:
         pos, pairs = _train_links(dm)
         return float(np.log(max(pos, 1.0) / max(pairs - pos, 1.0)))
     return float(value)
+
+
+def build_module(cfg: DictConfig, dm) -> StructureModule:
+    """The untrained LightningModule of `cfg` for the set-up DataModule `dm` (its K_max, its
+    fitted feature ranges, the training share of links for `output_bias: prior`)."""
+    m = cfg.model
+    return StructureModule(
+        model=m.name,
+        model_kwargs=model_kwargs(cfg, dm.k_max),
+        lr=float(m.lr),
+        weight_decay=float(m.weight_decay),
+        scheduler=m.get("scheduler", "cosine"),
+        warmup_epochs=int(m.get("warmup_epochs", 0)),
+        pos_weight=_pos_weight(m.get("pos_weight"), dm),
+        threshold=float(m.get("threshold", 0.5)),
+        features=dict(dm.features),  # with the ranges fitted on the training part
+        k_max=dm.k_max,
+        output_bias=_output_bias(m.get("output_bias"), dm),
+    )
 
 
 def _is_terminal() -> bool:
@@ -287,21 +306,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         + ", ".join(f"{p} {counts[p]}" for p in ("train", "val", "test")),
         flush=True,
     )
-    kwargs = model_kwargs(cfg, dm.k_max)
-    m = cfg.model
-    module = StructureModule(
-        model=m.name,
-        model_kwargs=kwargs,
-        lr=float(m.lr),
-        weight_decay=float(m.weight_decay),
-        scheduler=m.get("scheduler", "cosine"),
-        warmup_epochs=int(m.get("warmup_epochs", 0)),
-        pos_weight=_pos_weight(m.get("pos_weight"), dm),
-        threshold=float(m.get("threshold", 0.5)),
-        features=dict(dm.features),  # with the ranges fitted on the training part
-        k_max=dm.k_max,
-        output_bias=_output_bias(m.get("output_bias"), dm),
-    )
+    module = build_module(cfg, dm)
     if cfg.get("checkpoint"):
         return _evaluate_checkpoint(cfg, dm, module, start, ckpt)
     if dm.split == ALL:
