@@ -54,7 +54,9 @@ default-model: install ## retrain the shipped relational.pt (about 70 minutes on
 	@# 2-D scenes with no rigid part (3-D arms through one camera), the same six files and
 	@# spatial arms seen through tilted cameras
 	$(PY) -m arms dataset=fixed workers=0 overwrite=true
-	$(PY) -m arms dataset=dynamic workers=0 overwrite=true
+	@# its sliding links at the periods of the files it was trained on (slide_cycles [1, 2], the
+	@# generator's default until 2026-12-18), so this recipe still makes the shipped file
+	$(PY) -m arms dataset=dynamic slide_cycles=[1,2] out=data/dynamic_slow.h5 workers=0 overwrite=true
 	$(PY) -m arms dataset=stiff workers=0 overwrite=true
 	$(PY) -m arms dataset=dynamic slide_law=waves out=data/dynamic_waves.h5 workers=0 overwrite=true
 	$(PY) -m arms dataset=fixed drive=joints out=data/fixed_joints.h5 workers=0 overwrite=true
@@ -62,9 +64,9 @@ default-model: install ## retrain the shipped relational.pt (about 70 minutes on
 	  workers=0 overwrite=true
 	$(PY) -m arms dataset=spatial_fixed camera=tilted out=data/spatial_fixed_tilted.h5 \
 	  workers=0 overwrite=true
-	$(PY) -m arms combine data/fixed.h5 data/dynamic.h5 data/dynamic_waves.h5 data/stiff.h5 \
+	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
-	$(PY) -m arms combine data/fixed.h5 data/dynamic.h5 data/dynamic_waves.h5 data/stiff.h5 \
+	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
 	  out=data/default_mix_projected.h5 overwrite=true
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \

@@ -68,7 +68,8 @@ def content_config(cfg: DictConfig | dict) -> dict:
 
     A camera that is off is left out, so such a file's config is that of a file made before
     the camera option existed; so are `max_joint_range: null`, `motion_scale: 1`,
-    `slide_law: sine`, `drive: track` and `dimensions: episode`.
+    `slide_law: sine`, `drive: track`, `dimensions: episode`, `start_yaw: null` and
+    `slide_cycles` where it is [1, 2] or no slide reads it.
     """
     d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
     if not (d.get("camera") or {}).get("enabled", False):
@@ -77,13 +78,23 @@ def content_config(cfg: DictConfig | dict) -> dict:
         d.pop("max_joint_range", None)
     if float(d.get("motion_scale", 1.0)) == 1.0:
         d.pop("motion_scale", None)
+    # the periods matter to sine slides only; [1, 2] were those of every file before the key
+    slow = "slide_cycles" in d and [float(x) for x in d["slide_cycles"]] == [1.0, 2.0]
+    if slow or d.get("slide_law", "sine") != "sine" or not _dynamic(d):
+        d.pop("slide_cycles", None)
     if d.get("slide_law", "sine") == "sine":
         d.pop("slide_law", None)
     if d.get("drive", "track") == "track":
         d.pop("drive", None)
     if d.get("dimensions", "episode") == "episode":
         d.pop("dimensions", None)
+    if d.get("start_yaw", None) is None:
+        d.pop("start_yaw", None)
     return {k: v for k, v in d.items() if k not in RUN_KEYS}
+
+
+def _dynamic(d: dict) -> bool:
+    return (d.get("dataset") or {}).get("kinematics") == "dynamic"
 
 
 def register_extra_families(cfg) -> None:
@@ -124,11 +135,14 @@ def validate(cfg) -> None:
         raise UserError(f"motion_scale={scale} must be positive")
     if str(cfg.get("dimensions", "episode")) not in DIMENSIONS:
         raise UserError(f"dimensions={cfg['dimensions']}; use one of {', '.join(DIMENSIONS)}")
+    if cfg.get("start_yaw") is not None and not isinstance(cfg["start_yaw"], (int, float)):
+        raise UserError(f"start_yaw={cfg['start_yaw']}; use null (uniform) or an angle in rad")
     if not isinstance(cfg.get("free_base", False), bool):
         raise UserError(f"free_base={cfg['free_base']}; use true or false")
     amp, yaw = _base_motion(cfg)
     if amp < 0 or yaw < 0:
         raise UserError(f"base_motion amplitude={amp} yaw={yaw}: both must be >= 0")
+    _slide_cycles(cfg)
     if str(cfg.get("slide_law", "sine")) not in SLIDE_LAWS:
         raise UserError(f"slide_law={cfg['slide_law']}; use one of {', '.join(SLIDE_LAWS)}")
     if str(cfg.get("drive", "track")) not in DRIVES:
@@ -241,6 +255,7 @@ def settings(cfg) -> Settings:
         dimensions_seed=_dimensions_seed(cfg),
         slide_amplitude=tuple(float(x) for x in cfg["slide_amplitude"]),
         slide_law=str(cfg.get("slide_law", "sine")),
+        slide_cycles=_slide_cycles(cfg),
         drive=str(cfg.get("drive", "track")),
         min_joint_range=_joint_motion(cfg)[0],
         max_joint_range=_joint_motion(cfg)[1],
@@ -251,11 +266,24 @@ def settings(cfg) -> Settings:
         free_base=free,
         base_amplitude=amp,
         base_yaw=yaw,
+        start_yaw=None if cfg.get("start_yaw") is None else float(cfg["start_yaw"]),
         camera=camera_ranges(cfg),
         pad_dofs=NO * nv,
         pad_free=nz,
         pad_sites=NO * ns,
     )
+
+
+def _slide_cycles(cfg) -> tuple[float, float]:
+    """`slide_cycles` [low, high]: periods per episode of a sliding link (law sine)."""
+    c = cfg.get("slide_cycles", (4.0, 8.0))
+    try:
+        lo, hi = (float(x) for x in c)
+    except (TypeError, ValueError):
+        lo = hi = float("nan")
+    if not 0 < lo <= hi:
+        raise UserError(f"slide_cycles={c}; use [low, high] periods per episode, 0 < low <= high")
+    return lo, hi
 
 
 def _dimensions_seed(cfg) -> int | None:

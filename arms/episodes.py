@@ -51,6 +51,7 @@ class Settings:
     dimensions_seed: int | None = None
     slide_amplitude: tuple[float, float] = (0.13, 0.18)  # of the longest link
     slide_law: str = "sine"  # arms.motion.SLIDE_LAWS: how a sliding link changes its length
+    slide_cycles: tuple[float, float] = (4.0, 8.0)  # law "sine": periods per episode, uniform
     drive: str = "track"  # arms.motion.DRIVES: hinges track a tip path, or follow one sine each
     min_joint_range: float = 0.3
     max_joint_range: float | None = None  # rad; every hinge moves at most this (None: no limit)
@@ -65,6 +66,7 @@ class Settings:
     free_base: bool = False  # bases move in the plane along a path of their own
     base_amplitude: float = 0.3  # free base: largest distance from its start, of the reach
     base_yaw: float = 0.5  # free base: largest turn from its start yaw (rad)
+    start_yaw: float | None = None  # every base's yaw at the start (rad); None: uniform per arm
     #: camera ranges (tilt, azimuth, perspective, roll), each (low, high); None: no camera
     camera: tuple[tuple[float, float], ...] | None = None
     max_attempts: int = 30
@@ -147,14 +149,17 @@ class _Draw:
     posture: np.ndarray | None = None
 
 
-def _placements(rng: np.random.Generator, reaches: list[float]) -> np.ndarray:
+def _placements(
+    rng: np.random.Generator, reaches: list[float], yaw0: float | None = None
+) -> np.ndarray:
     """Base poses [NO, 3] (x, y, yaw): one arm near the origin; several along a line, apart.
+    Each yaw is uniform, or `yaw0` for every arm.
 
     Any number of arms: neighbours on the line sit reach + reach + GAP apart (the jitter across
     the line only adds to it), so the discs of radius `reaches` about the bases never overlap.
     """
     NO = len(reaches)
-    yaw = rng.uniform(-np.pi, np.pi, size=NO)
+    yaw = rng.uniform(-np.pi, np.pi, size=NO) if yaw0 is None else np.full(NO, float(yaw0))
     if NO == 1:
         xy = rng.uniform(-0.2, 0.2, size=(1, 2))
     else:
@@ -192,7 +197,7 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
         bps.append(blueprint(fam, ee, dm))
     # a free base carries its workspace up to base_amplitude * reach away: space arms for it
     grow = 1.0 + st.base_amplitude if st.free_base else 1.0
-    poses = _placements(rng, [bp.reach * grow for bp in bps])
+    poses = _placements(rng, [bp.reach * grow for bp in bps], st.start_yaw)
     sm = pool.acquire(bps, poses, st.dynamic, st.free_base)
     m, d = sm.model, sm.data
     NO, NV, NZ = len(bps), st.pad_dofs, st.pad_free
@@ -210,7 +215,9 @@ def _draw(dr: _Draw, st: Settings, pool: ScenePool) -> None:
             for master, coeff in combo.items():
                 S[o, free.index(master), hq[h]] = coeff
         if st.dynamic:
-            ds = slide_schedule(rng, T, dims[o].lengths, st.slide_amplitude, st.slide_law)
+            ds = slide_schedule(
+                rng, T, dims[o].lengths, st.slide_amplitude, st.slide_law, st.slide_cycles
+            )
             spine_slides.append(ds)
             for adr, var in sm.slide_qpos[o]:
                 slides[:, adr] = ds[:, bp.slides.index(var)]

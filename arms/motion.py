@@ -124,12 +124,14 @@ def slide_schedule(
     lengths: np.ndarray,
     amplitude: tuple[float, float],
     law: str = "sine",
+    cycles: tuple[float, float] = (4.0, 8.0),
 ) -> np.ndarray:
     """Length changes [T, n] of the n spine links, summing to zero at every frame.
 
     law "sine" (the thesis' periodic lengths): one sine per link, equal amplitudes, one
-    frequency, phases spread evenly round the circle (in random order): the sines of n evenly
-    spaced phases sum to zero, so the arm's total length stays constant.
+    frequency (uniform in `cycles` per episode), phases spread evenly round the circle (in
+    random order): the sines of n evenly spaced phases sum to zero, so the arm's total length
+    stays constant.
     law "waves": each link's change is a sum of three sines of its own (0.5-2.5 cycles per
     episode, random amplitudes and phases), less the mean over the links so the total length
     still stays constant; scaled so that the link that swings least swings by the drawn
@@ -142,7 +144,7 @@ def slide_schedule(
         return _wave_slides(rng, T, np.asarray(lengths, dtype=float), c)
     if law != "sine":
         raise ValueError(f"slide law '{law}' is not one of {list(SLIDE_LAWS)}")
-    f = rng.uniform(1.0, 2.0)
+    f = rng.uniform(*cycles)
     phi = rng.uniform(0, 2 * np.pi)
     order = rng.permutation(n)
     s = _phase(T)

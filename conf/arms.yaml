@@ -41,10 +41,16 @@ slide_amplitude: [0.13, 0.18]  # dynamic: link length change, fraction of the lo
 # dynamic: how a sliding link changes its length: sine (the thesis: one periodic sine per link,
 # one frequency, phases spread round the circle) | waves (three sines of its own per link)
 slide_law: ${oc.select:dataset.slide_law,sine}
+# dynamic, slide_law sine: periods of the length change per episode, uniform. [4, 8] (since
+# 2026-12-18): above the motion's 0.5-1.5 and inside the Welch PSD's first bins (one bin is
+# T / nperseg = 3.4 periods); [1, 2], the files before, share the motion's time scale
+# (docs/results.md, "The slides' period")
+slide_cycles: [4.0, 8.0]
 # how the hinges move: track (inverse kinematics follows a random tip path, the thesis) | joints
 # (each free hinge follows one sine of its own: 0.3-0.8 rad times motion_scale, 0.5-2 cycles)
 drive: ${oc.select:dataset.drive,track}
 permute: true               # shuffle the keypoint order of each episode
+start_yaw: null             # rad: every base starts turned this way (null: uniform per arm)
 free_base: false            # bases move in the plane (slides x, y and a yaw hinge) on a path
 base_motion:                # free_base: how far the base moves from its start, at most
   amplitude: 0.3            # fraction of the arm's reach

@@ -3,6 +3,8 @@ hinges move (`drive` track, the thesis, or joints)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from helpers.arms import arms_config
@@ -19,7 +21,7 @@ def _one_harmonic_residual(x: np.ndarray) -> float:
     t = np.arange(len(x)) / (len(x) - 1)
     x = x - x.mean()
     best = np.inf
-    for f in np.linspace(0.2, 4.0, 381):
+    for f in np.linspace(0.2, 10.0, 981):
         basis = np.stack([np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t), np.ones_like(t)], 1)
         coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
         best = min(best, float(((x - basis @ coef) ** 2).sum()))
@@ -45,6 +47,60 @@ def test_sine_law_is_one_harmonic_and_waves_are_not():
     np.testing.assert_array_equal(waves, again)
     with pytest.raises(ValueError, match="slide law"):
         slide_schedule(np.random.default_rng(0), 200, lengths, (0.13, 0.18), "square")
+
+
+def _periods(x: np.ndarray) -> float:
+    """The strongest frequency of a signal, in periods per episode (a fine grid of sines)."""
+    t = np.arange(len(x)) / (len(x) - 1)
+    x = x - x.mean()
+    grid = np.linspace(0.2, 12.0, 1181)
+    power = [np.abs(np.exp(-2j * np.pi * f * t) @ x) for f in grid]
+    return float(grid[int(np.argmax(power))])
+
+
+def test_sine_slides_move_faster_than_the_motion_at_the_periods_drawn():
+    """The default sine slides (`slide_cycles` [4, 8] periods per episode) sit above the
+    motion's 0.5-1.5 periods and inside the first bins of the trainer's Welch PSD (one bin is
+    T / nperseg periods); with [1, 2], the files before, they share the motion's time scale, and
+    every thesis model found 5 to 9 points fewer links on dynamic arms (docs/results.md)."""
+    from hydra import compose, initialize_config_dir
+
+    conf = Path(__file__).resolve().parents[2] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        features = compose("train").features
+    tasks = [Task(i, (("chain4", "tip"),), 90 + i) for i in range(3)]
+    for cycles, (lo, hi) in ((None, (4.0, 8.0)), ((1.0, 2.0), (1.0, 2.0))):
+        st = Settings(T=200, dynamic=True, **({} if cycles is None else {"slide_cycles": cycles}))
+        for e in generate(tasks, st):
+            spine = np.flatnonzero(e.link_type == LINK_TYPES.index("arm"))
+            for k in spine:
+                assert lo - 0.3 <= _periods(e.link_length[:, k]) <= hi + 0.3
+    assert Settings().slide_cycles[0] > 200 / features.nperseg > 1.5  # the PSD's bin, the motion's
+    d = content_config(arms_config("dataset=dynamic"))
+    assert d["slide_cycles"] == [4.0, 8.0]
+    # the files before the key (periods [1, 2]) and files without sine slides keep their config
+    assert "slide_cycles" not in content_config(
+        arms_config("dataset=dynamic", "slide_cycles=[1,2]")
+    )
+    assert "slide_cycles" not in content_config(arms_config("dataset=fixed"))
+    assert "slide_cycles" not in content_config(arms_config("dataset=dynamic", "slide_law=waves"))
+    for bad in ("[3]", "[2,1]", "[0,4]"):
+        with pytest.raises(UserError, match="slide_cycles"):
+            validate(arms_config("dataset=dynamic", f"slide_cycles={bad}"))
+
+
+def test_start_yaw_turns_every_base_alike():
+    from arms.episodes import _placements
+
+    rng = np.random.default_rng(0)
+    for n in (1, 3):
+        np.testing.assert_allclose(_placements(rng, [0.8] * n, 0.7)[:, 2], 0.7)
+    drawn = np.array([_placements(rng, [0.8])[0, 2] for _ in range(50)])
+    assert drawn.std() > 1.0  # uniform in (-pi, pi) without it
+    assert "start_yaw" not in content_config(arms_config("dataset=fixed"))
+    assert content_config(arms_config("dataset=fixed", "start_yaw=0.5"))["start_yaw"] == 0.5
+    with pytest.raises(UserError, match="start_yaw"):
+        validate(arms_config("dataset=fixed", "start_yaw=up"))
 
 
 def test_waves_episodes_keep_the_dynamic_contract():
