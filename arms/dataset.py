@@ -35,7 +35,7 @@ from arms.families import (
     get_family,
 )
 from arms.graphs import find_isomorphic_pair
-from arms.motion import DRIVES, SLIDE_LAWS
+from arms.motion import DRIVES, SLIDE_CYCLES, SLIDE_LAWS
 from arms.schema import SPLIT_PARTS, Episodes, read_episodes, write_episodes
 
 # how an arm's sizes are drawn: for every episode, or once per family and sub-structure
@@ -135,7 +135,8 @@ def validate(cfg) -> None:
         raise UserError(f"motion_scale={scale} must be positive")
     if str(cfg.get("dimensions", "episode")) not in DIMENSIONS:
         raise UserError(f"dimensions={cfg['dimensions']}; use one of {', '.join(DIMENSIONS)}")
-    if cfg.get("start_yaw") is not None and not isinstance(cfg["start_yaw"], (int, float)):
+    yaw0 = cfg.get("start_yaw")
+    if yaw0 is not None and (isinstance(yaw0, bool) or not isinstance(yaw0, (int, float))):
         raise UserError(f"start_yaw={cfg['start_yaw']}; use null (uniform) or an angle in rad")
     if not isinstance(cfg.get("free_base", False), bool):
         raise UserError(f"free_base={cfg['free_base']}; use true or false")
@@ -276,7 +277,7 @@ def settings(cfg) -> Settings:
 
 def _slide_cycles(cfg) -> tuple[float, float]:
     """`slide_cycles` [low, high]: periods per episode of a sliding link (law sine)."""
-    c = cfg.get("slide_cycles", (4.0, 8.0))
+    c = cfg.get("slide_cycles", SLIDE_CYCLES)
     try:
         lo, hi = (float(x) for x in c)
     except (TypeError, ValueError):

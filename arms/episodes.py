@@ -19,6 +19,7 @@ from arms.camera import CameraView, project, sample_view, scene_frame
 from arms.families import Blueprint, blueprint, draw_dimensions, get_family
 from arms.motion import (
     ELEVATION_MAX,
+    SLIDE_CYCLES,
     base_path,
     joint_sines,
     motion,
@@ -51,7 +52,7 @@ class Settings:
     dimensions_seed: int | None = None
     slide_amplitude: tuple[float, float] = (0.13, 0.18)  # of the longest link
     slide_law: str = "sine"  # arms.motion.SLIDE_LAWS: how a sliding link changes its length
-    slide_cycles: tuple[float, float] = (4.0, 8.0)  # law "sine": periods per episode, uniform
+    slide_cycles: tuple[float, float] = SLIDE_CYCLES  # law "sine": periods per episode
     drive: str = "track"  # arms.motion.DRIVES: hinges track a tip path, or follow one sine each
     min_joint_range: float = 0.3
     max_joint_range: float | None = None  # rad; every hinge moves at most this (None: no limit)

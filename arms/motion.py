@@ -104,6 +104,9 @@ def motion_3d(rng, T, base, tip0, reach, band, z0, scale=1.0) -> tuple[np.ndarra
 
 
 SLIDE_LAWS = ("sine", "waves")
+#: law "sine": periods per episode of a sliding link (uniform); the files before 2026-12-18 had
+#: (1.0, 2.0), the motion's own time scale (docs/results.md, "The slides' period")
+SLIDE_CYCLES = (4.0, 8.0)
 #: how the hinges move: "track" (inverse kinematics follows a random tip path, the thesis'
 #: way) | "joints" (each free hinge follows one sine of its own, forward kinematics only)
 DRIVES = ("track", "joints")
@@ -124,7 +127,7 @@ def slide_schedule(
     lengths: np.ndarray,
     amplitude: tuple[float, float],
     law: str = "sine",
-    cycles: tuple[float, float] = (4.0, 8.0),
+    cycles: tuple[float, float] = SLIDE_CYCLES,
 ) -> np.ndarray:
     """Length changes [T, n] of the n spine links, summing to zero at every frame.
 

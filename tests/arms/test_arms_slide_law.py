@@ -62,7 +62,7 @@ def test_sine_slides_move_faster_than_the_motion_at_the_periods_drawn():
     """The default sine slides (`slide_cycles` [4, 8] periods per episode) sit above the
     motion's 0.5-1.5 periods and inside the first bins of the trainer's Welch PSD (one bin is
     T / nperseg periods); with [1, 2], the files before, they share the motion's time scale, and
-    every thesis model found 5 to 9 points fewer links on dynamic arms (docs/results.md)."""
+    each LSTM thesis model scored 5.7 to 7.6 points lower on dynamic arms (docs/results.md)."""
     from hydra import compose, initialize_config_dir
 
     conf = Path(__file__).resolve().parents[2] / "conf"
@@ -99,8 +99,9 @@ def test_start_yaw_turns_every_base_alike():
     assert drawn.std() > 1.0  # uniform in (-pi, pi) without it
     assert "start_yaw" not in content_config(arms_config("dataset=fixed"))
     assert content_config(arms_config("dataset=fixed", "start_yaw=0.5"))["start_yaw"] == 0.5
-    with pytest.raises(UserError, match="start_yaw"):
-        validate(arms_config("dataset=fixed", "start_yaw=up"))
+    for bad in ("up", "true"):
+        with pytest.raises(UserError, match="start_yaw"):
+            validate(arms_config("dataset=fixed", f"start_yaw={bad}"))
 
 
 def test_waves_episodes_keep_the_dynamic_contract():
