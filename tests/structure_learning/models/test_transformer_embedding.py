@@ -95,16 +95,18 @@ def test_the_embedding_norm_keeps_a_scenes_keypoints_apart_at_the_start(seed):
 
 
 def test_the_transformer_recipe():
-    """What moved the transformer (docs/results.md, "The transformer's embedding" and "The
-    transformer's start"): the LSTM branches' outputs at every step, a head that starts at
-    scale 10, keypoints left out of the training scenes, the embedding layer-normed before the
-    encoder, the PSD on a log scale; undoing one of them fails here."""
+    """What moved the transformer (docs/results.md, "The transformer's embedding", "The
+    transformer's start" and "The transformer's training scenes"): the LSTM branches' outputs at
+    every step, a head that starts at scale 10, keypoints left out of the training scenes, the
+    embedding layer-normed before the encoder, the PSD on a log scale, turned and mirrored
+    copies of the training scenes; undoing one of them fails here."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["model=transformer"])
     net = cfg.model.net
     assert (net.embed, net.steps, net.bins, net.head_scale) == ("sequence", 25, 30, 10.0)
     assert net.embed_norm is True and cfg.model.features.log_psd is True
     assert cfg.model.remove == 0.2
+    assert cfg.model.copies == 3
     # 25 steps are the x-y and jerk signals at the shared stride, 30 bins the Welch PSD
     assert 200 // cfg.features.stride == net.steps
     assert cfg.features.nperseg // 2 + 1 == net.bins
