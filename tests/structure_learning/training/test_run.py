@@ -99,6 +99,7 @@ OVERFIT = [
                 "model.lr=0.005",
                 "model.batch_size=2",
                 "model.warmup_epochs=0",
+                "model.copies=0",  # memorise the scenes as they are, not turned copies
             ],
         ),
     ],
