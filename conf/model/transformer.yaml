@@ -33,7 +33,8 @@ remove: 0.2
 # turned and mirrored copies of every training episode, as the LSTM models have had since the
 # second pass (an epoch as long as before): with the embedding at every step (session 9) the
 # transformer fits its training scenes better than its validation scenes, and the copies give it
-# the same arms at other angles (session 12: docs/results.md, "The transformer's training scenes")
+# the same arms at other angles (session 12: docs/results.md, "The transformer's head and its
+# training scenes")
 copies: 3
 lr: 1.0e-3
 weight_decay: 1.0e-4

@@ -96,10 +96,10 @@ def test_the_embedding_norm_keeps_a_scenes_keypoints_apart_at_the_start(seed):
 
 def test_the_transformer_recipe():
     """What moved the transformer (docs/results.md, "The transformer's embedding", "The
-    transformer's start" and "The transformer's training scenes"): the LSTM branches' outputs at
-    every step, a head that starts at scale 10, keypoints left out of the training scenes, the
-    embedding layer-normed before the encoder, the PSD on a log scale, turned and mirrored
-    copies of the training scenes; undoing one of them fails here."""
+    transformer's start" and "The transformer's head and its training scenes"): the LSTM
+    branches' outputs at every step, a head that starts at scale 10, keypoints left out of the
+    training scenes, the embedding layer-normed before the encoder, the PSD on a log scale,
+    turned and mirrored copies of the training scenes; undoing one of them fails here."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["model=transformer"])
     net = cfg.model.net
