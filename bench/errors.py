@@ -5,8 +5,19 @@
 Reads each run's predictions.h5 (the test part it was scored on) and prints, pooled over its
 test episodes: true, false and missed links at the threshold (default: the run's own), the
 false links counted by the number of links between their two keypoints in the true skeleton
-(2: two keypoints joined through a third), and how many false links are rigid pairs (the
-coefficient of variation of their distance below 1e-3).
+(2: two keypoints joined through a third), and how many false links are pairs whose distance
+moves as a link's does:
+
+- rigid: the coefficient of variation of their distance below 1e-3 (on fixed arms every link
+  is such a pair; so are an end effector's fingers, which the skeleton does not join);
+- slide-like: two keypoints u, w whose distance changes only through one sliding link, a
+  keypoint v between them with u-v rigid, v-w sliding (or the other way round) and the angle
+  u-v-w fixed (its std below 1e-3 rad). w moves along a line fixed to u's body, as along a
+  sliding link, only that the line passes through v and not through u.
+
+It also prints the test part's share of such non-links and the F1 a model would score that
+called every link and every such pair linked and nothing else: what reading one pair's distance
+alone reaches on these scenes (the `rigidity` row on fixed arms).
 """
 
 from __future__ import annotations
@@ -20,21 +31,44 @@ import h5py
 import numpy as np
 from scipy.sparse.csgraph import shortest_path
 
+RIGID_CV = 1e-3  # coefficient of variation of a distance below which a pair is rigid
+FIXED_ANGLE = 1e-3  # std (rad) of an angle below which it is fixed
+
+
+def pair_kinds(truth: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """[k, k] str array of one scene (`truth` [k, k] bool, keypoints `x` [T, k, D]): "rigid"
+    where the pair's distance is rigid, "slide-like" for the non-links whose distance changes
+    only through one sliding link (module docstring), "" elsewhere."""
+    d = np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
+    cv = np.nanstd(d, 0) / np.maximum(np.nanmean(d, 0), 1e-12)
+    rigid = cv < RIGID_CV
+    out = np.where(rigid, "rigid", "").astype(object)
+    slide = truth & ~rigid
+    for u, w in zip(*np.nonzero(np.triu(~truth & ~rigid, 1))):
+        for v in np.nonzero(truth[u] & truth[w])[0]:
+            if slide[u, v] == slide[v, w]:  # both rigid (then u-w is rigid) or both sliding
+                continue
+            a, b = x[:, u] - x[:, v], x[:, w] - x[:, v]
+            angle = np.unwrap(np.arctan2(a[:, 1], a[:, 0]) - np.arctan2(b[:, 1], b[:, 0]))
+            if np.nanstd(angle) < FIXED_ANGLE:
+                out[u, w] = out[w, u] = "slide-like"
+                break
+    return out
+
 
 def classify(truth: np.ndarray, linked: np.ndarray, x: np.ndarray) -> tuple[int, int, int, Counter]:
-    """(tp, fp, fn, false links by (links apart, rigid)) of one scene: `truth`, `linked` [k, k]
+    """(tp, fp, fn, false links by (links apart, kind)) of one scene: `truth`, `linked` [k, k]
     bool, keypoints `x` [T, k, D]; "links apart" is -1 between keypoints of different objects,
-    rigid means the distance's coefficient of variation is below 1e-3."""
+    kind is `pair_kinds`' ("rigid", "slide-like" or "")."""
     k = len(truth)
     hops = shortest_path(truth.astype(float), unweighted=True)
-    d = np.linalg.norm(x[:, :k, None] - x[:, None, :k], axis=-1)
-    cv = np.nanstd(d, 0) / np.maximum(np.nanmean(d, 0), 1e-12)
+    kind = pair_kinds(truth, x)
     i, j = np.triu_indices(k, 1)
     a, p = truth[i, j], linked[i, j]
     wrong = ~a & p
     kinds = Counter(
-        (int(h) if np.isfinite(h) else -1, bool(r))
-        for h, r in zip(hops[i, j][wrong], cv[i, j][wrong] < 1e-3)
+        (int(h) if np.isfinite(h) else -1, str(c))
+        for h, c in zip(hops[i, j][wrong], kind[i, j][wrong])
     )
     return int((a & p).sum()), int(wrong.sum()), int((a & ~p).sum()), kinds
 
@@ -44,16 +78,36 @@ def errors(run: Path, threshold: float | None = None) -> dict:
         t = float(f.attrs.get("threshold", 0.5)) if threshold is None else threshold
         probs, truth, n_kp = f["probs"][:], f["adjacency"][:], f["n_keypoints"][:]
         keypoints = f["keypoints"][:]
-    tp = fp = fn = rigid = 0
+    tp = fp = fn = links = 0
     apart: Counter = Counter()
+    kind_fp: Counter = Counter()
+    like: Counter = Counter()  # non-links of the test part by kind
     for p, a, k, x in zip(probs, truth, n_kp, keypoints):
         k = int(k)
-        t_, f_, n_, kinds = classify(a[:k, :k] > 0, p[:k, :k] >= t, x[:, :k])
+        a = a[:k, :k] > 0
+        t_, f_, n_, kinds = classify(a, p[:k, :k] >= t, x[:, :k])
         tp, fp, fn = tp + t_, fp + f_, fn + n_
-        for (h, r), c in kinds.items():
-            apart[h] += c
-            rigid += c if r else 0
-    return {"threshold": t, "tp": tp, "fp": fp, "fn": fn, "rigid_fp": rigid, "fp_hops": apart}
+        for (h, c), n in kinds.items():
+            apart[h] += n
+            kind_fp[c] += n
+        i, j = np.triu_indices(k, 1)
+        links += int(a[i, j].sum())
+        like.update(str(c) for c in pair_kinds(a, x[:, :k])[i, j][~a[i, j]] if c)
+    called = links + sum(like.values())
+    return {
+        "threshold": t,
+        "tp": tp,
+        "fp": fp,
+        "fn": fn,
+        "rigid_fp": kind_fp["rigid"],
+        "slide_like_fp": kind_fp["slide-like"],
+        "fp_hops": apart,
+        "links": links,
+        "rigid_non_links": like["rigid"],
+        "slide_like_non_links": like["slide-like"],
+        # every link and every non-link that moves like one called linked, nothing else
+        "distance_f1": 2 * links / max(links + called, 1),
+    }
 
 
 def main(argv=None) -> int:
@@ -75,8 +129,11 @@ def main(argv=None) -> int:
             f"{'other object' if h < 0 else h}: {n}" for h, n in sorted(e["fp_hops"].items())
         )
         print(
-            f"{run}: true {e['tp']}, false {e['fp']} (rigid {e['rigid_fp']}), "
-            f"missed {e['fn']}; false links by links apart: {hops}"
+            f"{run}: true {e['tp']}, false {e['fp']} (rigid {e['rigid_fp']}, slide-like "
+            f"{e['slide_like_fp']}), missed {e['fn']}; false links by links apart: {hops}; "
+            f"the test part: {e['links']} links, {e['rigid_non_links']} rigid and "
+            f"{e['slide_like_non_links']} slide-like non-links, F1 {100 * e['distance_f1']:.2f} "
+            "calling those linked"
         )
     return 0
 

@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             f1, fp, fn, where = score(file, ep)
             f1s.append(f1)
             lay = ", ".join(
-                f"{h if h >= 0 else 'other object'} apart{' rigid' if r else ''}: {c}"
+                f"{h if h >= 0 else 'other object'} apart{' ' + r if r else ''}: {c}"
                 for (h, r), c in sorted(where.items())
             )
             n = len(ep["n_keypoints"])

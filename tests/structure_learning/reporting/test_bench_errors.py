@@ -1,0 +1,100 @@
+"""bench/errors.py: which false links move as a link does (rigid, slide-like), and the F1 of
+calling all of them linked."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[3]
+T = 120
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("errors", ROOT / "bench" / "errors.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _turns(angle: np.ndarray) -> np.ndarray:
+    """[T, 2, 2] rotation matrices."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _scene():
+    """Keypoints [T, 6, 2] and truth [6, 6]: a turning body A holds u=0 and v=1 (a link) and a
+    finger f=2 rigid on A, not linked to u; a body B slides along a line through v fixed to A
+    and holds w=3 (link v-w, sliding); a body C hinges at w and holds c=4 (link w-c); h=5 hangs
+    on v by a hinge (link v-h)."""
+    t = np.linspace(0.0, 1.0, T)
+    theta = 0.8 * np.sin(2 * np.pi * t)  # A's orientation
+    rot = _turns(theta)
+
+    def on_a(p):  # a point fixed in A's frame (A turns about the origin)
+        return rot @ np.asarray(p, float)
+
+    u, v, f = on_a([0.0, 0.0]), on_a([1.0, 0.0]), on_a([0.5, 0.6])
+    s = 1.0 + 0.3 * np.sin(2 * np.pi * 6 * t)  # the slide's length
+    axis = np.array([0.6, 0.8])  # the slide's direction in A's frame, not along u-v
+    w = v + (rot @ axis) * s[:, None]
+    phi = theta + 1.2 * np.sin(2 * np.pi * t + 0.5)  # C's hinge at w, and h's at v
+    c = w + 0.7 * np.stack([np.cos(phi), np.sin(phi)], -1)
+    h = v + 0.5 * np.stack([np.cos(-phi), np.sin(-phi)], -1)
+    x = np.stack([u, v, f, w, c, h], 1)
+    truth = np.zeros((6, 6), bool)
+    for a, b in [(0, 1), (1, 3), (3, 4), (1, 5), (1, 2)]:
+        truth[a, b] = truth[b, a] = True
+    return x, truth
+
+
+def test_a_pair_whose_distance_changes_by_one_slide_alone_is_slide_like():
+    errors = _bench()
+    x, truth = _scene()
+    kinds = errors.pair_kinds(truth, x)
+    assert kinds[0, 2] == "rigid"  # u and the finger: rigid on A, not joined by the skeleton
+    assert kinds[0, 3] == kinds[3, 0] == "slide-like"  # u-w: only the slide changes it
+    assert kinds[2, 3] == "slide-like"  # the finger and w: the same, through v
+    assert kinds[1, 4] == ""  # v-c: across the hinge at w, the angle moves
+    assert kinds[0, 5] == ""  # u-h: through v, but h hangs by a hinge
+    assert kinds[3, 5] == ""  # w-h: a slide and a hinge
+    assert kinds[1, 3] == ""  # the sliding link itself is a link, not a non-link kind
+    # a hinge at v that turns the slide's axis as well makes u-w an ordinary pair
+    psi = 0.4 * np.sin(2 * np.pi * 2 * np.linspace(0.0, 1.0, T))
+    turn = _turns(psi)
+    x2 = x.copy()
+    x2[:, 3] = x[:, 1] + np.einsum("tij,tj->ti", turn, x[:, 3] - x[:, 1])
+    assert errors.pair_kinds(truth, x2)[0, 3] == ""
+
+
+def test_the_run_summary_counts_false_links_by_kind_and_the_distance_f1(tmp_path, capsys):
+    errors = _bench()
+    x, truth = _scene()
+    linked = truth.copy()
+    for a, b in [(0, 2), (0, 3), (1, 4)]:  # one rigid, one slide-like, one other false link
+        linked[a, b] = linked[b, a] = True
+    linked[3, 4] = linked[4, 3] = False  # one missed link
+    run = tmp_path / "run"
+    run.mkdir()
+    with h5py.File(run / "predictions.h5", "w") as f:
+        f["probs"] = linked[None].astype(np.float32)
+        f["adjacency"] = truth[None].astype(np.uint8)
+        f["n_keypoints"] = np.array([6])
+        f["keypoints"] = x[None].astype(np.float32)
+        f.attrs["threshold"] = 0.5
+    e = errors.errors(run)
+    assert (e["tp"], e["fp"], e["fn"]) == (4, 3, 1)
+    assert (e["rigid_fp"], e["slide_like_fp"]) == (1, 1)
+    assert e["fp_hops"] == {2: 3}
+    assert (e["links"], e["rigid_non_links"], e["slide_like_non_links"]) == (5, 1, 2)
+    assert e["distance_f1"] == pytest.approx(2 * 5 / (2 * 5 + 3))
+    assert errors.main([str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "false 3 (rigid 1, slide-like 1), missed 1" in out
+    assert "F1 76.92 calling those linked" in out
+    assert errors.main([str(tmp_path / "nothing")]) == 2
