@@ -48,21 +48,25 @@ def pair_kinds(truth: np.ndarray, x: np.ndarray) -> np.ndarray:
         for v in np.nonzero(truth[u] & truth[w])[0]:
             if slide[u, v] == slide[v, w]:  # both rigid (then u-w is rigid) or both sliding
                 continue
-            a, b = x[:, u] - x[:, v], x[:, w] - x[:, v]
-            angle = np.unwrap(np.arctan2(a[:, 1], a[:, 0]) - np.arctan2(b[:, 1], b[:, 0]))
-            if np.nanstd(angle) < FIXED_ANGLE:
+            a, b = x[:, u] - x[:, v], x[:, w] - x[:, v]  # [T, D]: 2-D or 3-D keypoints
+            cos = (a * b).sum(-1) / np.maximum(
+                np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1), 1e-12
+            )
+            if np.nanstd(np.arccos(np.clip(cos, -1.0, 1.0))) < FIXED_ANGLE:
                 out[u, w] = out[w, u] = "slide-like"
                 break
     return out
 
 
-def classify(truth: np.ndarray, linked: np.ndarray, x: np.ndarray) -> tuple[int, int, int, Counter]:
+def classify(
+    truth: np.ndarray, linked: np.ndarray, x: np.ndarray, kind: np.ndarray | None = None
+) -> tuple[int, int, int, Counter]:
     """(tp, fp, fn, false links by (links apart, kind)) of one scene: `truth`, `linked` [k, k]
     bool, keypoints `x` [T, k, D]; "links apart" is -1 between keypoints of different objects,
-    kind is `pair_kinds`' ("rigid", "slide-like" or "")."""
+    kind is `pair_kinds`' ("rigid", "slide-like" or ""; pass `kind` where it is computed)."""
     k = len(truth)
     hops = shortest_path(truth.astype(float), unweighted=True)
-    kind = pair_kinds(truth, x)
+    kind = pair_kinds(truth, x) if kind is None else kind
     i, j = np.triu_indices(k, 1)
     a, p = truth[i, j], linked[i, j]
     wrong = ~a & p
@@ -84,15 +88,16 @@ def errors(run: Path, threshold: float | None = None) -> dict:
     like: Counter = Counter()  # non-links of the test part by kind
     for p, a, k, x in zip(probs, truth, n_kp, keypoints):
         k = int(k)
-        a = a[:k, :k] > 0
-        t_, f_, n_, kinds = classify(a, p[:k, :k] >= t, x[:, :k])
+        a, x = a[:k, :k] > 0, x[:, :k]
+        kind = pair_kinds(a, x)
+        t_, f_, n_, kinds = classify(a, p[:k, :k] >= t, x, kind)
         tp, fp, fn = tp + t_, fp + f_, fn + n_
         for (h, c), n in kinds.items():
             apart[h] += n
             kind_fp[c] += n
         i, j = np.triu_indices(k, 1)
         links += int(a[i, j].sum())
-        like.update(str(c) for c in pair_kinds(a, x[:, :k])[i, j][~a[i, j]] if c)
+        like.update(str(c) for c in kind[i, j][~a[i, j]] if c)
     called = links + sum(like.values())
     return {
         "threshold": t,

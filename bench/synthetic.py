@@ -69,8 +69,8 @@ def main(argv: list[str] | None = None) -> int:
             f1, fp, fn, where = score(file, ep)
             f1s.append(f1)
             lay = ", ".join(
-                f"{h if h >= 0 else 'other object'} apart{' ' + r if r else ''}: {c}"
-                for (h, r), c in sorted(where.items())
+                f"{h if h >= 0 else 'other object'} apart{' ' + kind if kind else ''}: {c}"
+                for (h, kind), c in sorted(where.items())
             )
             n = len(ep["n_keypoints"])
             print(f"  {name}: F1 {f1:.4f} ({fp} false / {fn} missed, {n} scenes)  false: {lay}")

@@ -98,3 +98,14 @@ def test_the_run_summary_counts_false_links_by_kind_and_the_distance_f1(tmp_path
     assert "false 3 (rigid 1, slide-like 1), missed 1" in out
     assert "F1 76.92 calling those linked" in out
     assert errors.main([str(tmp_path / "nothing")]) == 2
+
+
+def test_the_kinds_do_not_depend_on_the_frame_of_3d_keypoints():
+    errors = _bench()
+    x, truth = _scene()
+    lifted = np.concatenate([x, np.zeros_like(x[..., :1])], -1)  # the plane z = 0 in 3-D
+    c, s = np.cos(1.0), np.sin(1.0)
+    turn = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])  # tilt it about x
+    kinds = errors.pair_kinds(truth, lifted @ turn.T)
+    assert (kinds == errors.pair_kinds(truth, x)).all()
+    assert kinds[0, 3] == "slide-like" and kinds[0, 2] == "rigid"
