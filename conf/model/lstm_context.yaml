@@ -12,6 +12,7 @@ net:
   dense_layers: 2
   dropout: 0.0
   shuffle_slots: true  # training puts the neighbours in random slots, so every slot learns
+  slot_order: index    # index | nearest: each pair's neighbours nearest first (then not shuffled)
   count_norm: true     # scale the slots by (K_max - 2) / neighbours: the input does not grow with the object
 batch_size: 256
 eval_batch_size: 1024

@@ -33,6 +33,12 @@ class LSTMContextConfig:
     dense_layers: int = 2
     dropout: float = 0.0
     shuffle_slots: bool = False  # training puts the neighbours in randomly ordered slots
+    # slot order: "index" (the keypoints' own order; with shuffle_slots, random in training) or
+    # "nearest" (each pair's neighbours sorted by their summed mean distance to its two ends,
+    # the nearest first: the same order whatever order the keypoints come in)
+    slot_order: str = "index"
+    # with slot_order=nearest: only each pair's `nearest` nearest neighbours fill slots (0: all)
+    nearest: int = 0
     # the flattened slots are scaled by (K_max - 2) / (number of neighbours), so that the dense
     # layer's input does not grow with the size of the object
     count_norm: bool = False
@@ -97,14 +103,34 @@ class LSTMContext(nn.Module):
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
         emb = emb * mask[..., None]
+        if self.config.slot_order == "nearest":
+            order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)
+            emb = emb.gather(1, order[..., None].expand_as(emb))
+            if self.config.nearest > 0:
+                keep = torch.arange(k, device=xy.device) < self.config.nearest  # [K]
+                mask = mask.gather(1, order) & keep
+                emb = emb * keep[:, None]
+        elif self.config.slot_order != "index":
+            raise ValueError(f"slot_order must be 'index' or 'nearest'; got {self.config.slot_order!r}")
         if self.config.count_norm:
             n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
             emb = emb * ((self.config.k_max - 2) / n)[..., None]
         emb = F.pad(emb, (0, 0, 0, self.config.k_max - k))  # [B, K_max, E]
-        if self.training and self.config.shuffle_slots:
+        if self.training and self.config.shuffle_slots and self.config.slot_order == "index":
             # the keypoints of a batch go to random slots: every slot's weights learn, also
             # those that only objects larger than the training ones fill at test time
             emb = emb[:, torch.randperm(self.config.k_max, device=xy.device)]
         context = self.neighbours(emb.flatten(1))  # [B, context_dense]
         pair = self.pair(xy, jerk, psd)  # [B, 2 * hidden]
         return self.head(torch.cat([pair, context], -1)).squeeze(-1)
+
+    @staticmethod
+    def _nearest_first(ctx_xy, ctx_index, i, j, mask):
+        """[B, K] slot order: the neighbours of each pair by their mean distance to i plus that
+        to j over the episode, nearest first; the pair itself and padding last, in index order."""
+        pos = ctx_xy[ctx_index]  # [B, K, T, 2]
+        rows = torch.arange(len(i), device=i.device)
+        ends = torch.stack([pos[rows, i], pos[rows, j]], 1)  # [B, 2, T, 2]
+        dist = (pos[:, :, None] - ends[:, None]).norm(dim=-1).mean(-1).sum(-1)  # [B, K]
+        dist = torch.where(mask, dist, torch.full_like(dist, float("inf")))
+        return torch.sort(dist, dim=1, stable=True).indices

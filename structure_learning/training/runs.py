@@ -115,6 +115,9 @@ DATA_OPTION_KEYS = (
     "remove",
     "merge",
 )
+#: model.net keys added after runs were made, with the value those runs had: a run that keeps
+#: it keeps its config id (and its cell in the report)
+NET_KEYS_ADDED = {"slot_order": "index"}
 
 
 def config_id(cfg: DictConfig) -> str:
@@ -135,6 +138,10 @@ def config_id(cfg: DictConfig) -> str:
         if not group.get("camera") and not any(group.get(k) for k in DATA_OPTION_KEYS):
             d.pop(key, None)
     d.pop("checkpoint", None)  # an evaluated checkpoint's seed is in its path
+    net = (d.get("model") or {}).get("net") or {}
+    for key, before in NET_KEYS_ADDED.items():
+        if key in net and net[key] == before:
+            net.pop(key)
     text = json.dumps(d, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 

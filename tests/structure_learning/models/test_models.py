@@ -103,6 +103,60 @@ def test_lstm_context_trains_every_neighbour_slot_with_shuffled_slots(shuffle):
     assert torch.equal(a, net(*(x[k] for k in MODEL_INPUTS["lstm_context"])))
 
 
+@pytest.mark.parametrize("order", ["nearest", "index"])
+def test_lstm_context_nearest_slots_do_not_depend_on_the_keypoint_order(order):
+    """With slot_order=nearest each pair's neighbours fill the slots nearest first, so the
+    logits of the same pairs do not change when the episode's keypoints come in another order;
+    in index order (without shuffling) they do."""
+    net = _small("lstm_context", slot_order=order)
+    x = _pair_inputs()
+    ref = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+    perm = torch.tensor([5, 3, 0, 4, 1, 2])  # episode 1 (6 valid keypoints) reordered
+    inverse = torch.argsort(perm)  # new index of each old keypoint
+    y = dict(x)
+    for name in ("ctx_xy", "ctx_jerk", "ctx_psd"):
+        y[name] = x[name].clone()
+        y[name][1] = x[name][1][perm]
+    y["i"] = torch.where(x["ctx_index"] == 1, inverse[x["i"]], x["i"])
+    y["j"] = torch.where(x["ctx_index"] == 1, inverse[x["j"]], x["j"])
+    out = net(*(y[k] for k in MODEL_INPUTS["lstm_context"]))
+    assert torch.allclose(out[0], ref[0])  # episode 0 untouched
+    same = torch.allclose(out[1:], ref[1:], atol=1e-6)
+    assert same if order == "nearest" else not same
+
+
+def test_lstm_context_nearest_slots_put_the_nearest_neighbour_first():
+    # keypoints on a line at 0, 1, 2, 3 (pair 0-1): neighbours 2 (sum 2 + 1) before 3 (3 + 2)
+    pos = torch.tensor([0.0, 1.0, 3.0, 2.0])
+    ctx_xy = torch.stack([pos, torch.zeros(4)], -1)[None, :, None].expand(1, 4, 5, 2)
+    mask = torch.tensor([[False, False, True, True]])
+    from structure_learning.models.lstm_context import LSTMContext
+
+    order = LSTMContext._nearest_first(ctx_xy, torch.tensor([0]), torch.tensor([0]),
+                                       torch.tensor([1]), mask)
+    assert order.tolist() == [[3, 2, 0, 1]]
+    with pytest.raises(ValueError, match="slot_order"):
+        x = _pair_inputs()
+        _small("lstm_context", slot_order="far")(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+
+
+def test_lstm_context_nearest_keeps_only_the_nearest_neighbours():
+    """slot_order=nearest with nearest=2: a pair's logit reads its two nearest neighbours only,
+    so moving the others' signals (not their positions' order) changes nothing."""
+    net = _small("lstm_context", slot_order="nearest", nearest=2)
+    x = _pair_inputs()
+    x["ctx_xy"] = torch.arange(6.0)[None, :, None, None].expand(2, 6, T, 2).clone()  # on a line
+    x["i"], x["j"] = torch.tensor([0, 0, 2]), torch.tensor([1, 1, 3])
+    ref = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+    y = dict(x)
+    y["ctx_jerk"] = x["ctx_jerk"].clone()
+    y["ctx_jerk"][:, 5] += 1.0  # keypoint 5: never among the two nearest of 0-1 or 2-3
+    assert torch.allclose(net(*(y[k] for k in MODEL_INPUTS["lstm_context"])), ref)
+    y["ctx_jerk"][1, 4] += 1.0  # keypoint 4: among the two nearest of 2-3 (with 1), not of 0-1
+    out = net(*(y[k] for k in MODEL_INPUTS["lstm_context"]))
+    assert torch.allclose(out[:2], ref[:2]) and not torch.allclose(out[2], ref[2])
+
+
 def _object_inputs(k=K, n_valid=(4, 6, 5)):
     g = torch.Generator().manual_seed(1)
     mask = torch.arange(k)[None, :] < torch.tensor(n_valid)[:, None]

@@ -357,3 +357,18 @@ def test_a_model_reads_the_features_its_config_names(make_cfg):
     with pytest.raises(DataError, match="model.features.psd_log is not a feature setting") as err:
         build_datamodule(make_cfg("transformer", "+model.features.psd_log=true"))
     assert "\n" not in str(err.value)
+
+
+def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
+    """model.net.slot_order came after the lstm_context runs of docs/results.md: at its old
+    value ("index") a config has the id it had without the key, at another value a new one."""
+    from structure_learning.training.runs import config_id
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["model=lstm_context"])
+        near = compose("train", overrides=["model=lstm_context", "model.net.slot_order=nearest"])
+    assert cfg.model.net.slot_order == "index"
+    old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+    del old.model.net["slot_order"]
+    assert config_id(cfg) == config_id(old)
+    assert config_id(near) != config_id(cfg)
