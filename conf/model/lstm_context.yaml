@@ -12,7 +12,12 @@ net:
   dense_layers: 2
   dropout: 0.0
   shuffle_slots: true  # training puts the neighbours in random slots, so every slot learns
-  slot_order: index    # index | nearest: each pair's neighbours nearest first (then not shuffled)
+  # each pair's neighbours in slots nearest first (summed mean distance to its two ends), its 4
+  # nearest only: a slot says where a neighbour sits against the pair, whatever order the
+  # keypoints come in (session 14; docs/results.md, "Neighbours nearest first").
+  # slot_order=index nearest=0 is the reading before (slots in keypoint order, shuffled in training)
+  slot_order: nearest  # index | nearest
+  nearest: 4           # with slot_order=nearest: the neighbours that fill slots (0: all)
   count_norm: true     # scale the slots by (K_max - 2) / neighbours: the input does not grow with the object
 batch_size: 256
 eval_batch_size: 1024

@@ -37,7 +37,8 @@ class LSTMContextConfig:
     # "nearest" (each pair's neighbours sorted by their summed mean distance to its two ends,
     # the nearest first: the same order whatever order the keypoints come in)
     slot_order: str = "index"
-    # with slot_order=nearest: only each pair's `nearest` nearest neighbours fill slots (0: all)
+    # with slot_order=nearest: only each pair's `nearest` nearest neighbours fill slots (0: all);
+    # then the network takes any number of keypoints, also more than k_max
     nearest: int = 0
     # the flattened slots are scaled by (K_max - 2) / (number of neighbours), so that the dense
     # layer's input does not grow with the size of the object
@@ -95,7 +96,11 @@ class LSTMContext(nn.Module):
         # ctx_index: [B] row of each pair's episode in ctx_*; i, j: [B] target keypoints
         # -> logits [B]
         k = ctx_xy.shape[1]
-        if k > self.config.k_max:
+        nearest = self.config.slot_order == "nearest"
+        if self.config.slot_order not in ("index", "nearest"):
+            raise ValueError(f"slot_order must be 'index' or 'nearest'; got {self.config.slot_order!r}")
+        few = nearest and 0 < self.config.nearest <= self.config.k_max  # slots: the nearest few
+        if k > self.config.k_max and not few:
             raise ValueError(
                 f"lstm_context was built for at most {self.config.k_max} keypoints; got {k}"
             )
@@ -103,19 +108,16 @@ class LSTMContext(nn.Module):
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
         emb = emb * mask[..., None]
-        if self.config.slot_order == "nearest":
+        if nearest:
             order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)
             emb = emb.gather(1, order[..., None].expand_as(emb))
-            if self.config.nearest > 0:
-                keep = torch.arange(k, device=xy.device) < self.config.nearest  # [K]
-                mask = mask.gather(1, order) & keep
-                emb = emb * keep[:, None]
-        elif self.config.slot_order != "index":
-            raise ValueError(f"slot_order must be 'index' or 'nearest'; got {self.config.slot_order!r}")
+            if few:  # any number of keypoints: only the nearest few fill slots
+                emb = emb[:, : self.config.nearest]
+                mask = mask.gather(1, order)[:, : self.config.nearest]
         if self.config.count_norm:
             n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
             emb = emb * ((self.config.k_max - 2) / n)[..., None]
-        emb = F.pad(emb, (0, 0, 0, self.config.k_max - k))  # [B, K_max, E]
+        emb = F.pad(emb, (0, 0, 0, self.config.k_max - emb.shape[1]))  # [B, K_max, E]
         if self.training and self.config.shuffle_slots and self.config.slot_order == "index":
             # the keypoints of a batch go to random slots: every slot's weights learn, also
             # those that only objects larger than the training ones fill at test time
@@ -128,9 +130,11 @@ class LSTMContext(nn.Module):
     def _nearest_first(ctx_xy, ctx_index, i, j, mask):
         """[B, K] slot order: the neighbours of each pair by their mean distance to i plus that
         to j over the episode, nearest first; the pair itself and padding last, in index order."""
-        pos = ctx_xy[ctx_index]  # [B, K, T, 2]
+        # mean distance of every two keypoints of each episode, once per episode: [U, K, K]
+        pos = ctx_xy.transpose(1, 2)  # [U, T, K, 2]
+        d = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist").mean(1)  # [U, K, K]
+        d = d[ctx_index]  # [B, K, K]
         rows = torch.arange(len(i), device=i.device)
-        ends = torch.stack([pos[rows, i], pos[rows, j]], 1)  # [B, 2, T, 2]
-        dist = (pos[:, :, None] - ends[:, None]).norm(dim=-1).mean(-1).sum(-1)  # [B, K]
+        dist = d[rows, i] + d[rows, j]  # [B, K]
         dist = torch.where(mask, dist, torch.full_like(dist, float("inf")))
         return torch.sort(dist, dim=1, stable=True).indices
