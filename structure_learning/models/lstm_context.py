@@ -104,16 +104,18 @@ class LSTMContext(nn.Module):
             raise ValueError(
                 f"lstm_context was built for at most {self.config.k_max} keypoints; got {k}"
             )
-        emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)[ctx_index]  # [B, K, E]
+        emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
-        emb = emb * mask[..., None]
-        if nearest:
-            order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)
-            emb = emb.gather(1, order[..., None].expand_as(emb))
-            if few:  # any number of keypoints: only the nearest few fill slots
-                emb = emb[:, : self.config.nearest]
-                mask = mask.gather(1, order)[:, : self.config.nearest]
+        if few:  # only the nearest few fill slots: any number of keypoints, [B, nearest, E]
+            order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
+            mask = mask.gather(1, order)
+            emb = emb[ctx_index[:, None], order] * mask[..., None]
+        else:
+            emb = emb[ctx_index] * mask[..., None]  # [B, K, E]
+            if nearest:
+                order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)
+                emb = emb.gather(1, order[..., None].expand_as(emb))
         if self.config.count_norm:
             n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
             emb = emb * ((self.config.k_max - 2) / n)[..., None]
