@@ -360,15 +360,18 @@ def test_a_model_reads_the_features_its_config_names(make_cfg):
 
 
 def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
-    """model.net.slot_order came after the lstm_context runs of docs/results.md: at its old
-    value ("index") a config has the id it had without the key, at another value a new one."""
+    """model.net.slot_order and model.net.nearest came after the lstm_context runs of
+    docs/results.md: at their old values (index, 0) a config has the id it had without the keys;
+    the default now (nearest, 4) has another."""
     from structure_learning.training.runs import config_id
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", overrides=["model=lstm_context"])
-        near = compose("train", overrides=["model=lstm_context", "model.net.slot_order=nearest"])
-    assert cfg.model.net.slot_order == "index"
+        now = compose("train", overrides=["model=lstm_context"])
+        cfg = compose("train", overrides=["model=lstm_context", "model.net.slot_order=index",
+                                          "model.net.nearest=0"])
+    assert (now.model.net.slot_order, now.model.net.nearest) == ("nearest", 4)
     old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     del old.model.net["slot_order"]
+    del old.model.net["nearest"]
     assert config_id(cfg) == config_id(old)
-    assert config_id(near) != config_id(cfg)
+    assert config_id(now) != config_id(cfg)
