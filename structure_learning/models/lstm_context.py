@@ -98,7 +98,9 @@ class LSTMContext(nn.Module):
         k = ctx_xy.shape[1]
         nearest = self.config.slot_order == "nearest"
         if self.config.slot_order not in ("index", "nearest"):
-            raise ValueError(f"slot_order must be 'index' or 'nearest'; got {self.config.slot_order!r}")
+            raise ValueError(
+                f"slot_order must be 'index' or 'nearest'; got {self.config.slot_order!r}"
+            )
         few = nearest and 0 < self.config.nearest <= self.config.k_max  # slots: the nearest few
         if k > self.config.k_max and not few:
             raise ValueError(

@@ -132,8 +132,9 @@ def test_lstm_context_nearest_slots_put_the_nearest_neighbour_first():
     mask = torch.tensor([[False, False, True, True]])
     from structure_learning.models.lstm_context import LSTMContext
 
-    order = LSTMContext._nearest_first(ctx_xy, torch.tensor([0]), torch.tensor([0]),
-                                       torch.tensor([1]), mask)
+    order = LSTMContext._nearest_first(
+        ctx_xy, torch.tensor([0]), torch.tensor([0]), torch.tensor([1]), mask
+    )
     assert order.tolist() == [[3, 2, 0, 1]]
     with pytest.raises(ValueError, match="slot_order"):
         x = _pair_inputs()
@@ -161,15 +162,20 @@ def test_lstm_context_with_the_nearest_few_takes_more_keypoints_than_its_slots()
     g = torch.Generator().manual_seed(2)
     k = 12  # more than the 8 slots of _small
     x = {
-        "xy": torch.rand(2, 2, T, 2, generator=g), "jerk": torch.rand(2, 2, T, 2, generator=g),
-        "psd": torch.rand(2, 2, NF, 2, generator=g), "ctx_xy": torch.rand(1, k, T, 2, generator=g),
+        "xy": torch.rand(2, 2, T, 2, generator=g),
+        "jerk": torch.rand(2, 2, T, 2, generator=g),
+        "psd": torch.rand(2, 2, NF, 2, generator=g),
+        "ctx_xy": torch.rand(1, k, T, 2, generator=g),
         "ctx_jerk": torch.rand(1, k, T, 2, generator=g),
         "ctx_psd": torch.rand(1, k, NF, 2, generator=g),
-        "ctx_valid": torch.ones(1, k, dtype=torch.bool), "ctx_index": torch.tensor([0, 0]),
-        "i": torch.tensor([0, 3]), "j": torch.tensor([11, 7]),
+        "ctx_valid": torch.ones(1, k, dtype=torch.bool),
+        "ctx_index": torch.tensor([0, 0]),
+        "i": torch.tensor([0, 3]),
+        "j": torch.tensor([11, 7]),
     }
     out = _small("lstm_context", slot_order="nearest", nearest=4)(
-        *(x[n] for n in MODEL_INPUTS["lstm_context"]))
+        *(x[n] for n in MODEL_INPUTS["lstm_context"])
+    )
     assert out.shape == (2,) and torch.isfinite(out).all()
     with pytest.raises(ValueError, match="at most 8 keypoints"):
         _small("lstm_context")(*(x[n] for n in MODEL_INPUTS["lstm_context"]))

@@ -367,8 +367,10 @@ def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         now = compose("train", overrides=["model=lstm_context"])
-        cfg = compose("train", overrides=["model=lstm_context", "model.net.slot_order=index",
-                                          "model.net.nearest=0"])
+        cfg = compose(
+            "train",
+            overrides=["model=lstm_context", "model.net.slot_order=index", "model.net.nearest=0"],
+        )
     assert (now.model.net.slot_order, now.model.net.nearest) == ("nearest", 4)
     old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     del old.model.net["slot_order"]
