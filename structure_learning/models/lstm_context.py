@@ -122,7 +122,7 @@ class LSTMContext(nn.Module):
             n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
             emb = emb * ((self.config.k_max - 2) / n)[..., None]
         emb = F.pad(emb, (0, 0, 0, self.config.k_max - emb.shape[1]))  # [B, K_max, E]
-        if self.training and self.config.shuffle_slots and self.config.slot_order == "index":
+        if self.training and self.config.shuffle_slots and not nearest:
             # the keypoints of a batch go to random slots: every slot's weights learn, also
             # those that only objects larger than the training ones fill at test time
             emb = emb[:, torch.randperm(self.config.k_max, device=xy.device)]
@@ -137,8 +137,6 @@ class LSTMContext(nn.Module):
         # mean distance of every two keypoints of each episode, once per episode: [U, K, K]
         pos = ctx_xy.transpose(1, 2)  # [U, T, K, 2]
         d = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist").mean(1)  # [U, K, K]
-        d = d[ctx_index]  # [B, K, K]
-        rows = torch.arange(len(i), device=i.device)
-        dist = d[rows, i] + d[rows, j]  # [B, K]
+        dist = d[ctx_index, i] + d[ctx_index, j]  # [B, K]
         dist = torch.where(mask, dist, torch.full_like(dist, float("inf")))
         return torch.sort(dist, dim=1, stable=True).indices
