@@ -55,6 +55,27 @@ def average_precision(scores: np.ndarray, labels: np.ndarray) -> float:
     return float(np.sum(np.diff(np.r_[0.0, recall]) * precision))
 
 
+def f1_best_threshold(
+    probs: np.ndarray, adjacency: np.ndarray, n_keypoints: np.ndarray
+) -> tuple[float, float]:
+    """(threshold, F1 at it): the probability cut that maximises link F1 over all valid pairs
+    (a pair is a link when its probability is at least the threshold), the midpoint between
+    the best cut's score and the next lower distinct score; (0.5, 0) when there are no links."""
+    m = _unordered_pairs(n_keypoints, probs.shape[-1])
+    s = np.asarray(probs[m], np.float64)
+    y = np.asarray(adjacency[m] > 0)
+    if s.size == 0 or not y.any():
+        return 0.5, 0.0
+    order = np.argsort(-s, kind="stable")
+    s, y = s[order], y[order]
+    tp = np.cumsum(y)
+    f1 = 2 * tp / (np.arange(1, s.size + 1) + y.sum())  # the first m + 1 pairs called links
+    f1 = np.where(np.r_[s[1:] != s[:-1], True], f1, -1.0)  # cuts between distinct scores only
+    best = int(np.argmax(f1))
+    lower = s[best + 1] if best + 1 < s.size else 0.0
+    return float(0.5 * (s[best] + lower)), float(f1[best])
+
+
 def link_metrics(
     probs: np.ndarray, adjacency: np.ndarray, n_keypoints: np.ndarray, threshold: float = 0.5
 ) -> dict[str, float]:

@@ -58,6 +58,10 @@ from structure_learning.training.runs import (
 
 log = logging.getLogger(__name__)
 
+#: `model.threshold=val`: the reported test metrics cut at the F1-best threshold of the
+#: validation part (fitted once training is over, on the best checkpoint's predictions)
+VAL_THRESHOLD = "val"
+
 
 def _dirname(overrides: str) -> str:
     """A run directory name from Hydra's override_dirname ('' -> 'default')."""
@@ -226,7 +230,7 @@ def build_module(cfg: DictConfig, dm) -> StructureModule:
         scheduler=m.get("scheduler", "cosine"),
         warmup_epochs=int(m.get("warmup_epochs", 0)),
         pos_weight=_pos_weight(m.get("pos_weight"), dm),
-        threshold=float(m.get("threshold", 0.5)),
+        threshold=fixed_threshold(cfg),  # the validation metrics while training
         features=dict(dm.features),  # with the ranges fitted on the training part
         k_max=dm.k_max,
         output_bias=_output_bias(m.get("output_bias"), dm),
@@ -336,6 +340,7 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
 
     # -- predictions and metrics over every valid test pair, from the best checkpoint ------
     run = tested_run(dm, module, start)
+    run.val_cut = validation_cut(trainer, module, dm)  # the same weights on the val part
     # the epoch checkpointing picked: best selection score, ties to the earlier
     best_row = max(
         module.history, key=lambda r: M.selection_score(r["val_f1"], r["val_ap"]), default=None
@@ -396,6 +401,7 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
     trainer = build_trainer(cfg, [], logger=False, enable_checkpointing=False)
     trainer.test(module, datamodule=dm, verbose=False)
     run = tested_run(dm, module, start)
+    run.val_cut = validation_cut(trainer, module, dm)
     training = {
         "history": list(ckpt.get("history", [])),
         "best_val_f1": None,
@@ -430,6 +436,8 @@ class TestedRun:
     parts: dict[str, np.ndarray]
     probs: np.ndarray
     start: float
+    # (threshold, validation F1 at it): the F1-best cut on the validation part, None if none
+    val_cut: tuple[float, float] | None = None
 
     def test(self, name: str) -> np.ndarray:
         """Dataset array `name` of the test episodes."""
@@ -438,6 +446,44 @@ class TestedRun:
     @property
     def n_keypoints(self) -> np.ndarray:
         return self.test("n_keypoints").astype(np.int64)
+
+
+def fixed_threshold(cfg: DictConfig) -> float:
+    """`model.threshold` as a number: the cut of the validation metrics while training (0.5
+    with `model.threshold=val`, whose cut is only fitted once training is over)."""
+    value = cfg.model.get("threshold", 0.5)
+    if value == VAL_THRESHOLD:
+        return 0.5
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise DataError(
+            f"model.threshold must be a probability or '{VAL_THRESHOLD}', not {value!r}"
+        ) from None
+
+
+def validation_cut(trainer, module: StructureModule, dm) -> tuple[float, float] | None:
+    """(threshold, F1) of the F1-best cut over every valid pair of the validation part, with
+    the module's weights as they are (the best checkpoint, after testing); None without one."""
+    val_eps = dm.parts["val"]
+    if len(val_eps) == 0:
+        return None
+    trainer.test(module, dataloaders=dm.val_dataloader(), verbose=False)
+    n_kp = dm.episodes.arrays["n_keypoints"][val_eps].astype(np.int64)
+    probs = module.test_probabilities(val_eps, dm.k_max, n_kp)
+    return M.f1_best_threshold(probs, dm.episodes.arrays["adjacency"][val_eps], n_kp)
+
+
+def run_threshold(cfg: DictConfig, run: TestedRun) -> float:
+    """The cut of the reported test metrics: `model.threshold`, or with `model.threshold=val`
+    the F1-best cut on the validation part (DataError when the split has none)."""
+    if cfg.model.get("threshold", 0.5) != VAL_THRESHOLD:
+        return fixed_threshold(cfg)
+    if run.val_cut is None:
+        raise DataError(
+            f"model.threshold={VAL_THRESHOLD} needs a validation part; split '{run.split}' has none"
+        )
+    return run.val_cut[0]
 
 
 def tested_run(dm, module: StructureModule, start: float) -> TestedRun:
@@ -490,20 +536,44 @@ def _identity(cfg: DictConfig) -> dict:
 
 def run_metrics(cfg: DictConfig, run: TestedRun, training: dict) -> dict:
     """metrics.json of a run (docs/CONTRACTS.md): who it is, its test scores, `training`."""
-    threshold = float(cfg.model.get("threshold", 0.5))
+    threshold = run_threshold(cfg, run)
     parts = run.parts
     return {
         **_identity(cfg),
         "config_id": config_id(cfg),
         "trainer": _trainer_choice(cfg),
         "corrupt": corruption(_container(cfg.get("corrupt"))).describe(),
+        "threshold": threshold,
         **scores(run, threshold, int(cfg.get("miss_rate_bins", 5))),
+        "val_threshold": _val_threshold(cfg, run),
         "pair_counts": pair_counts(run.episodes.arrays["n_keypoints"], parts),
         "episode_counts": {p: int(len(parts[p])) for p in ("train", "val", "test")},
         **training,
         "dataset": str(run.path),
         "run_time_s": time.perf_counter() - run.start,
         "versions": versions(),
+    }
+
+
+def _val_threshold(cfg: DictConfig, run: TestedRun) -> dict | None:
+    """The F1-best cut of the validation part, and the test metrics at it and at the fixed
+    cut (`model.threshold` as a number, 0.5 with `val`): the same weights under both decision
+    rules, whichever the run reports; None without a validation part."""
+    if run.val_cut is None:
+        return None
+    cut, val_f1 = run.val_cut
+
+    def at(threshold: float) -> dict:
+        test = M.link_metrics(run.probs, run.test("adjacency"), run.n_keypoints, threshold)
+        return {k: test[k] for k in ("precision", "recall", "f1")}
+
+    fixed = fixed_threshold(cfg)
+    return {
+        "threshold": cut,
+        "val_f1": val_f1,
+        "test": at(cut),
+        "fixed_threshold": fixed,
+        "test_at_fixed": at(fixed),
     }
 
 
@@ -534,7 +604,7 @@ def finish_run(cfg: DictConfig, run: TestedRun, training: dict, write: bool = Tr
     attrs = {
         **_identity(cfg),
         "dataset": str(run.path),
-        "threshold": float(cfg.model.get("threshold", 0.5)),
+        "threshold": metrics["threshold"],
     }
     write_predictions(out_dir / PREDICTIONS, prediction_arrays(run), attrs)
     t = metrics["test"]

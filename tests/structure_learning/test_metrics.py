@@ -65,3 +65,25 @@ def test_per_family_f1_and_miss_rate_by_length():
     assert [r["miss_rate"] for r in rows] == [0.0, 1.0, 0.0]  # (1, 2) at 0.4 is missed
     ll = np.array([[[1.0, np.nan], [3.0, np.nan]]])
     assert M.link_mean_length(ll)[0, 0] == 2.0 and np.isnan(M.link_mean_length(ll)[0, 1])
+
+
+def test_f1_best_threshold_is_the_best_cut_over_every_threshold():
+    rng = np.random.default_rng(0)
+    n, k = 30, 6
+    adjacency = np.triu((rng.random((n, k, k)) < 0.3).astype(np.uint8), 1)
+    adjacency = adjacency + adjacency.transpose(0, 2, 1)
+    # linked pairs score higher on average, with overlap and ties (rounded to 0.05)
+    probs = np.clip(0.35 * adjacency + rng.normal(0.35, 0.2, (n, k, k)), 0, 1).round(2)
+    probs = np.triu(probs, 1) + np.triu(probs, 1).transpose(0, 2, 1)
+    n_kp = rng.integers(3, k + 1, n)
+    cut, f1 = M.f1_best_threshold(probs, adjacency, n_kp)
+    assert M.link_metrics(probs, adjacency, n_kp, cut)["f1"] == pytest.approx(f1)
+    grid = np.linspace(0, 1, 1001)
+    brute = max(M.link_metrics(probs, adjacency, n_kp, t)["f1"] for t in grid)
+    assert f1 == pytest.approx(brute)
+    assert f1 > M.link_metrics(probs, adjacency, n_kp, 0.5)["f1"]  # 0.5 is not the best here
+    # the cut lies strictly between two distinct scores: a pair at the cut is never ambiguous
+    scores = np.unique(probs)
+    assert not np.isclose(scores, cut).any()
+    # no links: the plain 0.5
+    assert M.f1_best_threshold(probs, np.zeros_like(adjacency), n_kp) == (0.5, 0.0)

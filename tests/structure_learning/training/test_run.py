@@ -11,6 +11,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from structure_learning import metrics as M
 from structure_learning.data import DataError
 from structure_learning.models import MODELS
 from structure_learning.training.run import train
@@ -377,3 +378,30 @@ def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
     del old.model.net["nearest"]
     assert config_id(cfg) == config_id(old)
     assert config_id(now) != config_id(cfg)
+
+
+def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(make_cfg, tmp_path):
+    common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
+    fixed, _ = train(make_cfg("lstm_baseline", *common, out="fixed"))
+    fitted, objects = train(make_cfg("lstm_baseline", *common, "model.threshold=val", out="val"))
+    cut = fitted["val_threshold"]["threshold"]
+    assert fixed["threshold"] == 0.5 and fitted["threshold"] == cut
+    # the same weights (the cut is fitted after training): both rules on both runs agree
+    assert fitted["history"] == fixed["history"]
+    assert fitted["val_threshold"] == fixed["val_threshold"]
+    assert fitted["val_threshold"]["test_at_fixed"] == {
+        k: fixed["test"][k] for k in ("precision", "recall", "f1")
+    }
+    assert fitted["test"]["f1"] == fitted["val_threshold"]["test"]["f1"]
+    # the cut is the F1-best one of the validation part, from the best checkpoint's weights
+    dm, module, trainer = (objects[k] for k in ("datamodule", "module", "trainer"))
+    val = dm.parts["val"]
+    trainer.test(module, dataloaders=dm.val_dataloader(), verbose=False)
+    n_kp = dm.episodes.arrays["n_keypoints"][val].astype(np.int64)
+    probs = module.test_probabilities(val, dm.k_max, n_kp)
+    adjacency = dm.episodes.arrays["adjacency"][val]
+    assert (cut, fitted["val_threshold"]["val_f1"]) == M.f1_best_threshold(probs, adjacency, n_kp)
+    with h5py.File(tmp_path / "val" / "predictions.h5") as f:
+        assert f.attrs["threshold"] == cut
+    with pytest.raises(DataError, match="model.threshold must be a probability or 'val'"):
+        train(make_cfg("lstm_baseline", *common, "model.threshold=half", out="bad"))
