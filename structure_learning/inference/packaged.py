@@ -235,7 +235,8 @@ def export_run(source: str | os.PathLike, out: str | os.PathLike) -> tuple[Path,
         metrics=_plain(facts["metrics"]),
         card={
             **_plain(facts["card"]),
-            "threshold": _plain(info.get("threshold", 0.5)),
+            # the run's reported cut (fitted on validation with model.threshold=val)
+            "threshold": _plain(facts.get("threshold", info.get("threshold", 0.5))),
             "source": str(ckpt),
             "exported": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         },

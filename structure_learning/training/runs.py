@@ -415,6 +415,8 @@ def run_facts(run_dir: Path) -> dict:
         facts["card"] = {k: m[k] for k in keys if k in m}
         if "versions" in m:
             facts["card"]["versions"] = m["versions"]
+        if isinstance(m.get("threshold"), (int, float)):  # the cut its test metrics used
+            facts["threshold"] = float(m["threshold"])
     overrides = run_dir / OVERRIDES
     if overrides.is_file():
         import yaml

@@ -403,5 +403,10 @@ def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(ma
     assert (cut, fitted["val_threshold"]["val_f1"]) == M.f1_best_threshold(probs, adjacency, n_kp)
     with h5py.File(tmp_path / "val" / "predictions.h5") as f:
         assert f.attrs["threshold"] == cut
+    # an exported file of the run says which cut its numbers used
+    from structure_learning.inference.packaged import export_run, load_packaged
+
+    out, _ = export_run(tmp_path / "val", tmp_path / "val.pt")
+    assert load_packaged(out).card["threshold"] == cut
     with pytest.raises(DataError, match="model.threshold must be a probability or 'val'"):
         train(make_cfg("lstm_baseline", *common, "model.threshold=half", out="bad"))
