@@ -43,6 +43,11 @@ class LSTMContextConfig:
     # the flattened slots are scaled by (K_max - 2) / (number of neighbours), so that the dense
     # layer's input does not grow with the size of the object
     count_norm: bool = False
+    # where the neighbours' x-y and jerk are measured from: "scene" (the episode's frame, one
+    # embedding per keypoint) or "pair" (from the target pair's midpoint in every frame, one
+    # embedding per neighbour of each pair: the centring of the context input on the pair);
+    # "pair" needs slot_order=nearest with nearest > 0. The PSD stays the neighbour's own
+    context_frame: str = "scene"
 
 
 class LSTMContext(nn.Module):
@@ -106,14 +111,27 @@ class LSTMContext(nn.Module):
             raise ValueError(
                 f"lstm_context was built for at most {self.config.k_max} keypoints; got {k}"
             )
-        emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
+        if self.config.context_frame not in ("scene", "pair"):
+            raise ValueError(
+                f"context_frame must be 'scene' or 'pair'; got {self.config.context_frame!r}"
+            )
+        in_pair_frame = self.config.context_frame == "pair"
+        if in_pair_frame and not few:
+            raise ValueError("context_frame=pair needs slot_order=nearest and nearest > 0")
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
-        if few:  # only the nearest few fill slots: any number of keypoints, [B, nearest, E]
+        if in_pair_frame:  # each pair's nearest few, measured from the pair's midpoint
+            order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
+            mask = mask.gather(1, order)
+            emb = self._from_pair(xy, jerk, ctx_xy, ctx_jerk, ctx_psd, ctx_index, order)
+            emb = emb * mask[..., None]
+        elif few:  # only the nearest few fill slots: any number of keypoints, [B, nearest, E]
+            emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
             order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
             mask = mask.gather(1, order)
             emb = emb[ctx_index[:, None], order] * mask[..., None]
         else:
+            emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
             emb = emb[ctx_index] * mask[..., None]  # [B, K, E]
             if nearest:
                 order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)
@@ -129,6 +147,20 @@ class LSTMContext(nn.Module):
         context = self.neighbours(emb.flatten(1))  # [B, context_dense]
         pair = self.pair(xy, jerk, psd)  # [B, 2 * hidden]
         return self.head(torch.cat([pair, context], -1)).squeeze(-1)
+
+    def _from_pair(self, xy, jerk, ctx_xy, ctx_jerk, ctx_psd, ctx_index, order):
+        """[B, N, E] embeddings of each pair's N slotted neighbours (`order` [B, N]): the time
+        branch on their x-y and jerk minus the pair's midpoint's, the frequency branch on their
+        own PSD (one per keypoint of each episode, gathered)."""
+        rows = ctx_index[:, None]
+        mid_xy = xy.mean(1, keepdim=True)  # [B, 1, T, 2]
+        mid_jerk = jerk.mean(1, keepdim=True)
+        rel = torch.cat([ctx_xy[rows, order] - mid_xy, ctx_jerk[rows, order] - mid_jerk], -1)
+        b, n, t, c = rel.shape
+        time = self.keypoint.time(rel.reshape(b * n, t, c)).reshape(b, n, -1)
+        u, k, f, _ = ctx_psd.shape
+        freq = self.keypoint.freq(ctx_psd.reshape(u * k, f, 2)).reshape(u, k, -1)
+        return torch.cat([time, freq[rows, order]], -1)
 
     @staticmethod
     def _nearest_first(ctx_xy, ctx_index, i, j, mask):

@@ -119,7 +119,7 @@ DATA_OPTION_KEYS = (
 )
 #: model.net keys added after runs were made, with the value those runs had: a run that keeps
 #: it keeps its config id (and its cell in the report)
-NET_KEYS_ADDED = {"slot_order": "index", "nearest": 0}
+NET_KEYS_ADDED = {"slot_order": "index", "nearest": 0, "context_frame": "scene"}
 
 
 def config_id(cfg: DictConfig) -> str:

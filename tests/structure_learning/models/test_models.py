@@ -181,6 +181,34 @@ def test_lstm_context_with_the_nearest_few_takes_more_keypoints_than_its_slots()
         _small("lstm_context")(*(x[n] for n in MODEL_INPUTS["lstm_context"]))
 
 
+def test_lstm_context_in_the_pair_frame_reads_the_neighbours_from_the_pair():
+    """context_frame=pair: the slotted neighbours' x-y and jerk enter the shared time branch
+    from the target pair's midpoint, so moving the whole scene (pair and neighbours alike)
+    leaves every neighbour embedding as it was; in the scene frame it moves them."""
+    net = _small("lstm_context", slot_order="nearest", nearest=3, context_frame="pair")
+    x = _pair_inputs()
+    order = torch.tensor([[2, 3, 4], [0, 2, 3], [0, 1, 4]])
+    shift = torch.tensor([0.3, -0.2])
+
+    def embed(xy, ctx_xy, jerk, ctx_jerk):
+        return net._from_pair(xy, jerk, ctx_xy, ctx_jerk, x["ctx_psd"], x["ctx_index"], order)
+
+    ref = embed(x["xy"], x["ctx_xy"], x["jerk"], x["ctx_jerk"])
+    moved = embed(x["xy"] + shift, x["ctx_xy"] + shift, x["jerk"] + shift, x["ctx_jerk"] + shift)
+    assert ref.shape == (B, 3, net.keypoint.out_features)
+    assert torch.allclose(moved, ref, atol=1e-6)
+    scene = net.keypoint(x["ctx_xy"], x["ctx_jerk"], x["ctx_psd"])
+    assert not torch.allclose(net.keypoint(x["ctx_xy"] + shift, x["ctx_jerk"], x["ctx_psd"]), scene)
+    # the neighbour's own PSD: the frequency half is the scene frame's
+    half = net.keypoint.time.out_features
+    rows = x["ctx_index"][:, None]
+    assert torch.allclose(ref[..., half:], scene[rows, order][..., half:])
+    logits = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+    assert logits.shape == (B,) and torch.isfinite(logits).all()
+    with pytest.raises(ValueError, match="context_frame=pair needs"):
+        _small("lstm_context", context_frame="pair")(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+
+
 def _object_inputs(k=K, n_valid=(4, 6, 5)):
     g = torch.Generator().manual_seed(1)
     mask = torch.arange(k)[None, :] < torch.tensor(n_valid)[:, None]
