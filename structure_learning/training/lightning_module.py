@@ -77,6 +77,9 @@ class StructureModule(L.LightningModule):
         self.test_metrics = _metrics("test_", threshold)
         self.history: list[dict] = []
         self.test_outputs: list[dict[str, torch.Tensor]] = []
+        # False while a test loop only collects predictions (the validation part's cut): its
+        # metrics are not logged as test metrics
+        self.log_test = True
 
     # -- forward and loss ------------------------------------------------------------------
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -121,8 +124,9 @@ class StructureModule(L.LightningModule):
 
     def test_step(self, batch, batch_idx):
         logits, target, full = self._scores(batch)
-        self.log("test_loss", self._loss(logits, target), on_epoch=True, batch_size=len(target))
-        self.test_metrics.update(torch.sigmoid(logits), target.long())
+        if self.log_test:
+            self.log("test_loss", self._loss(logits, target), on_epoch=True, batch_size=len(target))
+            self.test_metrics.update(torch.sigmoid(logits), target.long())
         keep = ("episode", "i", "j") if self.level == "pair" else ("episode",)
         out = {k: batch[k].detach().cpu() for k in keep}
         out["probs"] = torch.sigmoid(full).detach().float().cpu()
@@ -132,8 +136,9 @@ class StructureModule(L.LightningModule):
         self.test_outputs = []
 
     def on_test_epoch_end(self):
-        self.log_dict(self.test_metrics.compute())
-        self.test_metrics.reset()
+        if self.log_test:
+            self.log_dict(self.test_metrics.compute())
+            self.test_metrics.reset()
 
     def test_probabilities(
         self, episodes: np.ndarray, k_max: int, n_keypoints: np.ndarray

@@ -468,7 +468,11 @@ def validation_cut(trainer, module: StructureModule, dm) -> tuple[float, float] 
     val_eps = dm.parts["val"]
     if len(val_eps) == 0:
         return None
-    trainer.test(module, dataloaders=dm.val_dataloader(), verbose=False)
+    module.log_test = False  # predictions only: the loggers keep the test part's metrics
+    try:
+        trainer.test(module, dataloaders=dm.val_dataloader(), verbose=False)
+    finally:
+        module.log_test = True
     n_kp = dm.episodes.arrays["n_keypoints"][val_eps].astype(np.int64)
     probs = module.test_probabilities(val_eps, dm.k_max, n_kp)
     return M.f1_best_threshold(probs, dm.episodes.arrays["adjacency"][val_eps], n_kp)

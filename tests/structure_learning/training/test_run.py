@@ -383,7 +383,9 @@ def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
 def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(make_cfg, tmp_path):
     common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
     fixed, _ = train(make_cfg("lstm_baseline", *common, out="fixed"))
-    fitted, objects = train(make_cfg("lstm_baseline", *common, "model.threshold=val", out="val"))
+    fitted, objects = train(
+        make_cfg("lstm_baseline", *common[:-1], "model.threshold=val", "logger=csv", out="val")
+    )
     cut = fitted["val_threshold"]["threshold"]
     assert fixed["threshold"] == 0.5 and fitted["threshold"] == cut
     # the same weights (the cut is fitted after training): both rules on both runs agree
@@ -393,6 +395,13 @@ def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(ma
         k: fixed["test"][k] for k in ("precision", "recall", "f1")
     }
     assert fitted["test"]["f1"] == fitted["val_threshold"]["test"]["f1"]
+    # the validation pass is not logged as a test: the one test row is the test part's
+    import csv
+
+    (log,) = (tmp_path / "val").rglob("metrics.csv")
+    tests = [r for r in csv.DictReader(log.open()) if r.get("test_f1")]
+    assert len(tests) == 1
+    assert float(tests[0]["test_f1"]) == pytest.approx(fixed["test"]["f1"], abs=1e-6)
     # the cut is the F1-best one of the validation part, from the best checkpoint's weights
     dm, module, trainer = (objects[k] for k in ("datamodule", "module", "trainer"))
     val = dm.parts["val"]
