@@ -19,7 +19,10 @@ net:
   slot_order: nearest  # index | nearest
   nearest: 4           # with slot_order=nearest: the neighbours that fill slots (0: all)
   count_norm: true     # scale the slots by (K_max - 2) / neighbours: the input does not grow with the object
-  context_frame: scene # scene | pair: the slotted neighbours' x-y and jerk from the pair's midpoint (needs nearest > 0)
+  # the slotted neighbours' x-y and jerk measured from the target pair's midpoint in every frame
+  # (session 15; docs/results.md, "Neighbours seen from the pair"); scene: the episode's frame,
+  # one embedding per keypoint (the reading before). pair needs nearest > 0
+  context_frame: pair  # scene | pair
 batch_size: 256
 eval_batch_size: 1024
 # turned and mirrored copies of every training episode (a new draw of the training part each

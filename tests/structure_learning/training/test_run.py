@@ -361,23 +361,33 @@ def test_a_model_reads_the_features_its_config_names(make_cfg):
 
 
 def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
-    """model.net.slot_order and model.net.nearest came after the lstm_context runs of
-    docs/results.md: at their old values (index, 0) a config has the id it had without the keys;
-    the default now (nearest, 4) has another."""
+    """model.net.slot_order, nearest and context_frame came after the lstm_context runs of
+    docs/results.md: at their old values (index, 0, scene) a config has the id it had without
+    the keys, and session 14's runs (nearest, 4) keep theirs without context_frame; the
+    default now (nearest, 4, pair) has another."""
     from structure_learning.training.runs import config_id
+
+    def without(cfg, *keys):
+        old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+        for key in keys:
+            del old.model.net[key]
+        return old
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         now = compose("train", overrides=["model=lstm_context"])
-        cfg = compose(
+        first = compose(
             "train",
-            overrides=["model=lstm_context", "model.net.slot_order=index", "model.net.nearest=0"],
+            overrides=["model=lstm_context", "model.net.slot_order=index", "model.net.nearest=0",
+                       "model.net.context_frame=scene"],
+        )  # fmt: skip
+        session14 = compose(
+            "train", overrides=["model=lstm_context", "model.net.context_frame=scene"]
         )
-    assert (now.model.net.slot_order, now.model.net.nearest) == ("nearest", 4)
-    old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
-    del old.model.net["slot_order"]
-    del old.model.net["nearest"]
-    assert config_id(cfg) == config_id(old)
-    assert config_id(now) != config_id(cfg)
+    net = now.model.net
+    assert (net.slot_order, net.nearest, net.context_frame) == ("nearest", 4, "pair")
+    assert config_id(first) == config_id(without(first, "slot_order", "nearest", "context_frame"))
+    assert config_id(session14) == config_id(without(session14, "context_frame"))
+    assert len({config_id(now), config_id(first), config_id(session14)}) == 3
 
 
 def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(make_cfg, tmp_path):
