@@ -120,16 +120,14 @@ class LSTMContext(nn.Module):
             raise ValueError("context_frame=pair needs slot_order=nearest and nearest > 0")
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
-        if in_pair_frame:  # each pair's nearest few, measured from the pair's midpoint
+        if few:  # only the nearest few fill slots: any number of keypoints, [B, nearest, E]
             order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
             mask = mask.gather(1, order)
-            emb = self._from_pair(xy, jerk, ctx_xy, ctx_jerk, ctx_psd, ctx_index, order)
+            if in_pair_frame:  # measured from the pair's midpoint: one embedding per slot
+                emb = self._from_pair(xy, jerk, ctx_xy, ctx_jerk, ctx_psd, ctx_index, order)
+            else:  # one embedding per keypoint of the episode, gathered
+                emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)[ctx_index[:, None], order]
             emb = emb * mask[..., None]
-        elif few:  # only the nearest few fill slots: any number of keypoints, [B, nearest, E]
-            emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
-            order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
-            mask = mask.gather(1, order)
-            emb = emb[ctx_index[:, None], order] * mask[..., None]
         else:
             emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
             emb = emb[ctx_index] * mask[..., None]  # [B, K, E]
