@@ -47,8 +47,18 @@ class TransformerConfig:
     # have the scale of a layer norm (about 8), wash out what tells a scene's keypoints apart,
     # and every pair starts near logit s + b (the all-linked start)
     embed_norm: bool = False
+    # the encoder layers' layer norms before each sublayer (pre-norm, the recipe) or after each
+    # residual sum (post-norm: the layer of Vaswani et al. and of the thesis' Fig. 2.2)
+    norm_first: bool = True
+    # a learnt embedding of each keypoint's index in the episode, added to its projected
+    # embedding, for this many indices (0: none, the recipe: the model stays
+    # permutation-equivariant). An ablation of the keypoint order (docs/results.md, "Keypoint
+    # order"): with keypoints in body order the index names the keypoint of the structure
+    positions: int = 0
 
     def __post_init__(self) -> None:
+        if self.positions < 0:
+            raise ValueError(f"model.net.positions must be 0 or more, got {self.positions}")
         if self.embed not in EMBEDS:
             raise ValueError(f"model.net.embed='{self.embed}'; use one of {', '.join(EMBEDS)}")
         if self.steps < 1 or self.bins < 1:
@@ -102,13 +112,16 @@ class Transformer(nn.Module):
         )
         self.proj = nn.Linear(self.embed.out_features, config.d_model)
         self.embed_norm = nn.LayerNorm(config.d_model) if config.embed_norm else None
+        self.positions = (
+            nn.Embedding(config.positions, config.d_model) if config.positions else None
+        )
         layer = nn.TransformerEncoderLayer(
             config.d_model,
             config.heads,
             config.feedforward,
             config.dropout,
             batch_first=True,
-            norm_first=True,
+            norm_first=config.norm_first,
         )
         # encoder_layers=0 leaves the LSTM embedding as it is (the ablation of the attention)
         self.encoder = (
@@ -125,6 +138,13 @@ class Transformer(nn.Module):
         # xy, jerk: [B, K, T, 2]; psd: [B, K, F, 2]; mask: [B, K] bool, True = real keypoint
         # -> logits [B, K, K]; entries outside the valid block mean nothing
         h = self.proj(self.embed(xy, jerk, psd))  # [B, K, D]
+        if self.positions is not None:
+            k = h.shape[1]
+            if k > self.config.positions:
+                raise ValueError(
+                    f"{k} keypoints but model.net.positions={self.config.positions} indices"
+                )
+            h = h + self.positions.weight[:k]
         if self.embed_norm is not None:
             h = self.embed_norm(h)
         if self.encoder is not None:

@@ -226,7 +226,12 @@ def _run(net, x):
     return net(x["xy"], x["jerk"], x["psd"], x["mask"])
 
 
-EMBEDDINGS = [{"embed": "final"}, {"embed": "sequence"}, {"embed": "sequence", "embed_norm": True}]
+EMBEDDINGS = [
+    {"embed": "final"},
+    {"embed": "sequence"},
+    {"embed": "sequence", "embed_norm": True},
+    {"embed": "sequence", "embed_norm": True, "norm_first": False},
+]
 
 
 @pytest.mark.parametrize("embed", EMBEDDINGS)
@@ -263,6 +268,21 @@ def test_transformer_is_padding_invariant(embed):
     y["psd"] = x["psd"].clone()
     y["psd"][0, 4:] = 9.0
     assert torch.allclose(_run(net, y)[0, :4, :4], ref[0, :4, :4], atol=1e-5)
+
+
+def test_transformer_positions_tie_a_keypoint_to_its_index():
+    """model.net.positions (the keypoint-order ablation): with index embeddings the answer
+    depends on the order the keypoints come in; more keypoints than indices is refused."""
+    net = _small("transformer", embed="sequence", embed_norm=True, positions=6)
+    x = _object_inputs(n_valid=(6, 6, 6))
+    perm = torch.tensor([3, 0, 5, 1, 4, 2])
+    y = {n: v[:, perm] for n, v in x.items()}
+    ref, out = _run(net, x), _run(net, y)
+    assert torch.equal(ref, ref.transpose(1, 2))
+    assert not torch.allclose(out, ref[:, perm][:, :, perm], atol=1e-3)
+    big = {n: torch.cat([v, v[:, :1]], 1) for n, v in x.items()}  # 7 keypoints, 6 indices
+    with pytest.raises(ValueError, match="model.net.positions=6"):
+        _run(net, big)
 
 
 def test_transformer_without_encoder_layers_reads_each_pair_alone():

@@ -49,7 +49,9 @@ def test_sequence_embedding_reads_other_clip_lengths_at_the_same_size():
         assert logits.shape == (2, 5, 5) and torch.isfinite(logits).all()
 
 
-@pytest.mark.parametrize("bad", [{"embed": "mean"}, {"steps": 0}, {"head_scale": 0.0}])
+@pytest.mark.parametrize(
+    "bad", [{"embed": "mean"}, {"steps": 0}, {"head_scale": 0.0}, {"positions": -1}]
+)
 def test_transformer_settings_are_checked_in_one_line(bad):
     with pytest.raises(ValueError) as err:
         build_model("transformer", **bad)
