@@ -20,6 +20,12 @@ net:
   # each keypoint's projected embedding layer-normed before the encoder (session 10): at the
   # projection's scale the untrained encoder gave a scene's keypoints nearly one vector
   embed_norm: true
+  # the encoder layers' layer norms before each sublayer (pre-norm); false: after each residual
+  # sum, as in the thesis' Fig. 2.2 (session 16: -1.0 / +0.5 at seed 0, not taken)
+  norm_first: true
+  # learnt index embeddings for this many keypoint indices (0: none, permutation-equivariant);
+  # the keypoint-order ablation of docs/results.md ("Keypoint order"), for body-order files
+  positions: 0
 # the model's reading of the input signals, over `features`: the PSD on a log scale (its
 # min-max range over the training part otherwise leaves 99 % of the values in the lowest 6 %)
 features:

@@ -119,7 +119,13 @@ DATA_OPTION_KEYS = (
 )
 #: model.net keys added after runs were made, with the value those runs had: a run that keeps
 #: it keeps its config id (and its cell in the report)
-NET_KEYS_ADDED = {"slot_order": "index", "nearest": 0, "context_frame": "scene"}
+NET_KEYS_ADDED = {
+    "slot_order": "index",
+    "nearest": 0,
+    "context_frame": "scene",
+    "norm_first": True,
+    "positions": 0,
+}
 
 
 def config_id(cfg: DictConfig) -> str:

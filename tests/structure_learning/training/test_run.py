@@ -390,6 +390,21 @@ def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
     assert len({config_id(now), config_id(first), config_id(session14)}) == 3
 
 
+def test_the_transformers_added_net_keys_keep_its_config_id():
+    """model.net.norm_first and positions (session 16) at their defaults leave the
+    transformer's runs of before with their ids; the keypoint-order ablation gets its own."""
+    from structure_learning.training.runs import config_id
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        now = compose("train", overrides=["model=transformer"])
+        ordered = compose("train", overrides=["model=transformer", "model.net.positions=32"])
+    old = OmegaConf.create(OmegaConf.to_container(now, resolve=False))
+    del old.model.net["norm_first"], old.model.net["positions"]
+    assert (now.model.net.norm_first, now.model.net.positions) == (True, 0)
+    assert config_id(now) == config_id(old)
+    assert config_id(ordered) != config_id(now)
+
+
 def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(make_cfg, tmp_path):
     common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
     fixed, _ = train(make_cfg("lstm_baseline", *common, out="fixed"))
