@@ -2,7 +2,7 @@
 
     python bench/views.py [--data data/fixed.h5] [--split unseen] [--episodes 200]
                           [--tilts 0 15 30 45 60] [--perspective 0 0.3] [--noise 0 0.01]
-                          [--checkpoint FILE.pt] [--threads 1]
+                          [--checkpoint FILE.pt] [--threads 1] [--figure PATH.png]
 
 The test part of a dataset file (planar scenes in plane coordinates), each episode seen through
 an orthographic or perspective camera (arms.camera: tilt between the image plane and the plane
@@ -14,6 +14,8 @@ the plane of motion, the model before the rectification existed). Prints pooled 
 perspective, tilt) for both, and the CPU time per scene (one torch thread, batches of the
 predictor). Last lines: `f1_rectify_min=` (the lowest F1 of the rectified model over the
 settings), `f1_plane_min=`, `time_ratio=` (rectify / plane, CPU time over all settings).
+With `--figure`, also F1 against tilt: one line per (noise, perspective), solid with the
+rectification, dashed without.
 """
 
 from __future__ import annotations
@@ -80,6 +82,7 @@ def main(argv=None) -> int:
         "--checkpoint", default=None, help="a packaged relational model (default: shipped)"
     )
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--figure", default=None, help="write F1 against tilt to this PNG")
     args = ap.parse_args(argv)
     if not Path(args.data).is_file():
         print(f"bench/views.py: {args.data} does not exist (make dataset); skipped")
@@ -101,6 +104,7 @@ def main(argv=None) -> int:
     print(f"{'noise':>6} {'persp':>6} {'tilt':>5} {'rectify':>8} {'plane':>8}")
     lows = {"rectify": 1.0, "plane": 1.0}
     cpu = {"rectify": 0.0, "plane": 0.0}
+    rows = []
     for noise in args.noise:
         for pers in args.perspective:
             for tilt in args.tilts:
@@ -113,6 +117,7 @@ def main(argv=None) -> int:
                     cpu[name] += time.process_time() - t0
                     row[name] = pooled(probs, truths)["f1"]
                     lows[name] = min(lows[name], row[name])
+                rows.append((noise, pers, tilt, row["rectify"], row["plane"]))
                 print(
                     f"{noise:6.3f} {pers:6.2f} {tilt:5.0f} {row['rectify']:8.4f} {row['plane']:8.4f}"
                 )
@@ -124,7 +129,38 @@ def main(argv=None) -> int:
     print(f"f1_rectify_min={lows['rectify']:.4f}")
     print(f"f1_plane_min={lows['plane']:.4f}")
     print(f"time_ratio={cpu['rectify'] / max(cpu['plane'], 1e-9):.2f}")
+    if args.figure:
+        figure(rows, Path(args.figure), f"{Path(args.data).name}, {len(data)} test scenes")
+        print(f"figure: {args.figure}")
     return 0
+
+
+def figure(rows, path: Path, title: str) -> None:
+    """F1 against tilt, one colour per (noise, perspective); solid: the model with its view
+    rectification, dashed: the same weights reading the image as the plane of motion."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    settings = sorted({(n, p) for n, p, *_ in rows})
+    for c, (noise, pers) in enumerate(settings):
+        sel = [r for r in rows if (r[0], r[1]) == (noise, pers)]
+        tilts = [r[2] for r in sel]
+        label = f"noise {100 * noise:g} %, perspective {pers:g}"
+        ax.plot(tilts, [r[3] for r in sel], "o-", color=f"C{c}", label=label)
+        ax.plot(tilts, [r[4] for r in sel], "x--", color=f"C{c}", alpha=0.6)
+    ax.set_xlabel("camera tilt (deg between image plane and plane of motion)")
+    ax.set_ylabel("pooled F1")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(f"{title}: rectified (solid) and as the plane (dashed)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower left")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
