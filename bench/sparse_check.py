@@ -22,6 +22,7 @@ import numpy as np
 
 from structure_learning.inference.predictor import load_predictor
 
+ROOT = Path(__file__).resolve().parents[1]
 DATA = [
     "fixed",
     "dynamic",
@@ -74,6 +75,12 @@ def compare(predictor, eps: list[np.ndarray], candidates: int, threshold: float 
     }
 
 
+def _shown(path) -> str:
+    """A checkpoint's path relative to the repository when it lies inside it."""
+    p = Path(str(path)).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", nargs="+", help="HDF5 files (default: those in data/)")
@@ -92,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     if not files:  # `make bench` on a fresh checkout: nothing to compare yet
         print("sparse_check: no dataset files in data/ (make dataset dataset-extra); skipped")
         return 0
-    print(f"{predictor.checkpoint}, {m} candidate partners per keypoint, threshold 0.5")
+    print(f"{_shown(predictor.checkpoint)}, {m} candidate partners per keypoint, threshold 0.5")
     print(
         f"{'file':<20} {'split':<7} {'episodes':>8} {'pairs':>8} {'differ':>6} "
         f"{'max |dp|':>9} {'max p left out':>14}"
