@@ -14,7 +14,10 @@ Then, per file, the crowded scenes of `bench/scale.py` at small K (`crowded_scen
 chains of 10 keypoints side by side whose joints each swing by one sine, K = 10, 20, 50, 100,
 seeds 0-2): false and missed links per K. Those are the scenes where a model that reads a
 smoothly changing distance as a link (a slide, a link turning out of the image plane) takes the
-pairs across a joint.
+pairs across a joint. Last per file: how many of those false links join the two neighbours
+of a joint that swings through straight (its bend changes sign), where the distance across the
+joint changes as one sine of twice the joint's frequency, the same trajectories as a sliding
+link driven by one sine spanning that joint.
 """
 
 from __future__ import annotations
@@ -51,21 +54,37 @@ def wrong_pairs(file: str) -> tuple[list[tuple[int, int, int]], int]:
 CROWDED_KS = (10, 20, 50, 100)
 
 
-def crowded(file: str, seeds: int = 3) -> list[tuple[int, int, int]]:
-    """(K, false links, missed links) over `seeds` crowded scenes of each K."""
+def crowded(file: str, seeds: int = 3) -> list[tuple[int, int, int, int]]:
+    """(K, false links, missed links, false links across a straightening joint) over `seeds`
+    crowded scenes of each K."""
     out = []
     for k in CROWDED_KS:
-        false = missed = 0
+        false = missed = straight = 0
         upper = np.triu(np.ones((k, k), bool), 1)
         for seed in range(seeds):
             x, truth = crowded_scene(k, 200, seed=seed)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # each chain's base keypoint never moves
                 pred = np.asarray(infer_structure(x, checkpoint=file).adjacency) > 0
-            false += int((pred & ~(truth > 0) & upper).sum())
+            wrong = pred & ~(truth > 0) & upper
+            false += int(wrong.sum())
             missed += int((~pred & (truth > 0) & upper).sum())
-        out.append((k, false, missed))
+            straight += sum(through_straight(x, truth, i, j) for i, j in np.argwhere(wrong))
+        out.append((k, false, missed, straight))
     return out
+
+
+def through_straight(x: np.ndarray, truth: np.ndarray, i: int, j: int) -> bool:
+    """Whether keypoints i and j are the two neighbours of one joint k whose bend changes sign
+    over the clip: the joint swings through straight, so the distance i-j peaks twice per swing
+    and, for a joint swung by one sine, changes as one sine of twice its frequency, as a sliding
+    link driven by one sine across k would."""
+    for k in np.flatnonzero((truth[i] > 0) & (truth[j] > 0)):
+        u, v = x[:, i] - x[:, k], x[:, j] - x[:, k]
+        cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+        if cross.min() < 0 < cross.max():
+            return True
+    return False
 
 
 def main() -> None:
@@ -77,8 +96,14 @@ def main() -> None:
     for file in files:
         single, pairs = wrong_pairs(file)
         print(f"{file}: single chains wrong {single or 'none'}; two-chain scenes: {pairs} pairs")
-        rows = ", ".join(f"K={k} {f} / {m}" for k, f, m in crowded(file))
+        found = crowded(file)
+        rows = ", ".join(f"K={k} {f} / {m}" for k, f, m, _ in found)
         print(f"{file}: crowded scenes, false / missed links over 3 seeds: {rows}")
+        across = sum(a for *_, a in found)
+        print(
+            f"{file}: crowded scenes, false links across a joint swinging through straight: "
+            f"{across} of {sum(f for _, f, _, _ in found)}"
+        )
         totals.append(sum(w for _, _, w in single) + pairs)
     print(f"wrong_pairs={totals[0]}")
 
