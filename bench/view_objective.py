@@ -21,6 +21,14 @@ log lengths averaged over W frames before their variance (white noise's variance
 a smooth change of length does not), against 2 sigma^2 / (W mean(d)^2), at the R-th most rigid
 near pair (R = 1, W = 1 is `planar_excess`). Its 5 / 50 / 95 % quantiles and the share above
 PROJECTED_FROM, per (W, R).
+
+    python bench/view_objective.py FILES --rigid-set 3
+
+prints, instead, a cue measured on 2026-12-22 (session 16) and not used yet: at the map the
+search picks, the near pairs whose var_t log d is within a factor F of the most rigid one's,
+per keypoint of the scene. One view of a plane makes every link of a planar scene rigid at
+once; no map does that for a 3-D arm seen through one camera. Its 5 / 25 / 50 / 75 / 95 %
+quantiles per file and noise.
 """
 
 from __future__ import annotations
@@ -90,6 +98,34 @@ def smoothed_excess(y: torch.Tensor, mask: torch.Tensor, window: int, rank: int)
     return value if np.isfinite(value) else -np.inf
 
 
+def rigid_set_share(x: np.ndarray, factor: float) -> float:
+    """x [T, K, 2] -> at the search's map, the near pairs whose var_t log d is within `factor`
+    of the most rigid near pair's, per keypoint."""
+    y, mask = rectified_scene(x)
+    seen = torch.isfinite(y).all(-1) & mask[:, :, None]
+    y = torch.where(seen[..., None], y, torch.zeros_like(y))
+    i, j, ok = views.near_pairs(y, seen, mask)
+    i, j = i[0][ok[0]], j[0][ok[0]]
+    both = seen[0, i] & seen[0, j]  # [P, T]
+    d = (y[0, i] - y[0, j]).norm(dim=-1).clamp(min=1e-12).log()
+    n = both.sum(-1).clamp(min=2).double()
+    m = (d * both).sum(-1) / n
+    var = (((d - m[:, None]) ** 2) * both).sum(-1) / (n - 1)
+    return float((var <= factor * var.min()).sum()) / int(mask.sum())
+
+
+def rigid_sets(files: list[str], args) -> int:
+    print(
+        f"{'file':28s} noise  near pairs within {args.rigid_set:g}x the most rigid, per keypoint:"
+    )
+    print(f"{'':28s}        q05   q25   q50   q75   q95")
+    for name, noise, scenes in planar_scenes(files, args):
+        v = np.array([rigid_set_share(x, args.rigid_set) for x, _ in scenes])
+        q = np.quantile(v, [0.05, 0.25, 0.5, 0.75, 0.95])
+        print(f"{name:28s} {noise:5.3f} " + " ".join(f"{a:5.2f}" for a in q))
+    return 0
+
+
 def planar_scenes(files: list[str], args):
     """(file name, noise, test scenes) of each 2-D file and noise level; 3-D files are skipped."""
     for f in files:
@@ -123,7 +159,12 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=125)
     ap.add_argument("--smooth", type=int, nargs="+", default=None, help="windows W (frames)")
     ap.add_argument("--rank", type=int, nargs="+", default=[1], help="R-th most rigid pair")
+    ap.add_argument(
+        "--rigid-set", type=float, default=None, help="factor F of the rigid-set cue (above 1)"
+    )
     args = ap.parse_args(argv)
+    if args.rigid_set is not None and args.rigid_set <= 1:
+        ap.error("--rigid-set takes a factor above 1")
     if args.smooth and (min(args.smooth) < 1 or min(args.rank) < 1):
         ap.error("--smooth and --rank take whole numbers from 1")
     torch.set_num_threads(1)
@@ -133,6 +174,8 @@ def main(argv=None) -> int:
         return 0
     if args.smooth:
         return smoothed(files, args)
+    if args.rigid_set is not None:
+        return rigid_sets(files, args)
     print(f"{'file':28s} noise  objective q05 q50 q95    excess q05 q50 q95   projected")
     for name, noise, scenes in planar_scenes(files, args):
         v = np.array([scene_objective(x) for x, _ in scenes])
