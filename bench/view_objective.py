@@ -68,19 +68,26 @@ def scene_objective(x: np.ndarray) -> tuple[float, float]:
     return float(views.objective(theta[:, None], ends)[0, 0]), excess
 
 
+def near_pair_lengths(y: torch.Tensor, mask: torch.Tensor):
+    """One scene y [1, K, T, 2] (NaN where missing) -> (positions float64, zero where unseen;
+    seen [1, K, T]; ok [1, P] of its near pairs `views.near_pairs`; w [1, P, T] 1.0 where both
+    ends are seen; d [1, P, T] their distances)."""
+    x = y.double()
+    seen = torch.isfinite(x).all(-1) & mask[:, :, None]
+    x = torch.where(seen[..., None], x, torch.zeros_like(x))
+    i, j, ok = views.near_pairs(x, seen, mask)
+    rows = torch.arange(1)[:, None]
+    w = (seen[rows, i] & seen[rows, j] & ok[..., None]).double()
+    u = x[rows, i] - x[rows, j]
+    return x, seen, ok, w, (u * u).sum(-1).clamp(min=1e-300).sqrt()
+
+
 def smoothed_excess(y: torch.Tensor, mask: torch.Tensor, window: int, rank: int) -> float:
     """`views.planar_excess` of one rectified scene y [1, K, T, 2] (NaN where missing) with the
     log lengths averaged over `window` frames first, read at the `rank`-th most rigid near pair."""
     t = y.shape[2]
-    x = y.double()
-    seen = torch.isfinite(x).all(-1) & mask[:, :, None]
-    x = torch.where(seen[..., None], x, torch.zeros_like(x))
+    x, seen, ok, w, d = near_pair_lengths(y, mask)
     sigma2 = views.jitter_variance(x, seen)
-    i, j, ok = views.near_pairs(x, seen, mask)
-    rows = torch.arange(1)[:, None]
-    w = (seen[rows, i] & seen[rows, j] & ok[..., None]).double()  # [1, P, T]
-    u = x[rows, i] - x[rows, j]
-    d = (u * u).sum(-1).clamp(min=1e-300).sqrt()
     mean_d = (d * w).sum(-1) / w.sum(-1).clamp(min=1.0)
     kernel = torch.ones(1, 1, window, dtype=torch.float64)
     p = w.shape[1]
@@ -102,15 +109,11 @@ def rigid_set_share(x: np.ndarray, factor: float) -> float:
     """x [T, K, 2] -> at the search's map, the near pairs whose var_t log d is within `factor`
     of the most rigid near pair's, per keypoint."""
     y, mask = rectified_scene(x)
-    seen = torch.isfinite(y).all(-1) & mask[:, :, None]
-    y = torch.where(seen[..., None], y, torch.zeros_like(y))
-    i, j, ok = views.near_pairs(y, seen, mask)
-    i, j = i[0][ok[0]], j[0][ok[0]]
-    both = seen[0, i] & seen[0, j]  # [P, T]
-    d = (y[0, i] - y[0, j]).norm(dim=-1).clamp(min=1e-12).log()
-    n = both.sum(-1).clamp(min=2).double()
-    m = (d * both).sum(-1) / n
-    var = (((d - m[:, None]) ** 2) * both).sum(-1) / (n - 1)
+    _, _, ok, w, d = near_pair_lengths(y, mask)
+    w, log_d = w[0][ok[0]], d[0][ok[0]].log()  # [P, T] of the scene's near pairs
+    n = w.sum(-1).clamp(min=2.0)
+    m = (log_d * w).sum(-1) / n
+    var = (((log_d - m[:, None]) ** 2) * w).sum(-1) / (n - 1)
     return float((var <= factor * var.min()).sum()) / int(mask.sum())
 
 
