@@ -49,6 +49,7 @@ augment:
   similarity: false
   remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
   merge: 0.0        # probability that the next scene of the batch is set down beside one
+                    # (the transformer too: moved beside it in its x-y features)
   # a fresh camera view per training episode and batch (keys as corrupt.camera), before the
   # noise: the model trains on images [.., 2]; val and test stay as corrupt leaves them
   camera:

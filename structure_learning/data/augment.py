@@ -1,7 +1,9 @@
 """`augment`: fresh corruption of every training batch, in torch, for the models that read raw
 keypoints (relational): noise, missing keypoints, a similarity, removed keypoints, merged
-scenes and a camera's view, drawn from the DataModule's own generator. The options share their
-meaning and scale with `corrupt` (structure_learning/data/corruption.py), applied once, in numpy.
+scenes and a camera's view, drawn from the DataModule's own generator. The transformer, which
+reads features, takes removed keypoints (through its mask) and merged scenes
+(`merge_feature_scenes`). The options share their meaning and scale with `corrupt`
+(structure_learning/data/corruption.py), applied once, in numpy.
 """
 
 from __future__ import annotations
@@ -152,15 +154,70 @@ def merge_scenes(
     0 to half their radii, in a random direction: in the plane for D = 2, in space for D = 3);
     no pair across the two is linked. The other scenes get K padded slots."""
     b, k = mask.shape
-    d = keypoints.shape[-1]
+    seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
+    centre, reach = _extent(keypoints, seen)
+    chosen, partner, rot, direction, gap = _draw_merge(b, keypoints.shape[-1], rate, generator, True)
+    other = _turn(keypoints[partner] - centre[partner][:, None, None], rot)
+    other = other + _place(centre, reach, partner, direction, gap).to(keypoints.dtype)[:, None, None]
+    joined = mask[partner] & chosen[:, None]
+    other = torch.where(joined[:, :, None, None], other, torch.full_like(other, torch.nan))
+    adj = _joined_adjacency(adjacency, partner, joined)
+    return torch.cat([keypoints, other], 1), torch.cat([mask, joined], 1), adj
+
+
+def merge_feature_scenes(
+    xy: torch.Tensor,
+    jerk: torch.Tensor,
+    psd: torch.Tensor,
+    mask: torch.Tensor,
+    adjacency: torch.Tensor,
+    rate: float,
+    generator: torch.Generator,
+) -> tuple[torch.Tensor, ...]:
+    """`merge_scenes` for the models that read features (the transformer): xy, jerk [B, K, T,
+    2] (x-y scaled with one range for both coordinates), psd [B, K, F, 2], mask [B, K],
+    adjacency [B, K, K] -> (xy, jerk, psd, mask, adjacency) with 2K keypoints. With probability
+    `rate` scene b gets the keypoints of scene b + 1 (mod B) beside it, moved (not turned: a
+    turn mixes the two coordinates' PSDs) so that the discs holding the two scenes' scaled x-y
+    over the clip lie apart. A move changes only the x-y: the jerk is a derivative and the
+    Welch PSD removes each segment's mean. Unchosen scenes get K padded (zero) slots."""
+    b, k = mask.shape
+    seen = mask[:, :, None].expand(-1, -1, xy.shape[2])
+    centre, reach = _extent(xy, seen)
+    chosen, partner, _, direction, gap = _draw_merge(b, xy.shape[-1], rate, generator, False)
+    shift = _place(centre, reach, partner, direction, gap) - centre[partner]  # [B, 2]
+    joined = mask[partner] & chosen[:, None]
+    keep = joined[:, :, None, None]
+    other_xy = torch.where(keep, xy[partner] + shift.to(xy.dtype)[:, None, None], 0.0)
+    other_jerk = torch.where(keep, jerk[partner], 0.0)
+    other_psd = torch.where(keep, psd[partner], 0.0)
+    adj = _joined_adjacency(adjacency, partner, joined)
+    return (
+        torch.cat([xy, other_xy], 1),
+        torch.cat([jerk, other_jerk], 1),
+        torch.cat([psd, other_psd], 1),
+        torch.cat([mask, joined], 1),
+        adj,
+    )
+
+
+def _extent(x: torch.Tensor, seen: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Centre [B, D] and radius [B] of the ball about it that holds the positions x [B, K, T,
+    D] where seen [B, K, T]."""
+    x = torch.where(seen[..., None], x, torch.zeros_like(x))
+    count = seen.sum((1, 2)).clamp(min=1)[:, None]
+    centre = x.sum((1, 2)) / count
+    reach = torch.where(seen, (x - centre[:, None, None]).norm(dim=-1), 0.0).amax((1, 2))
+    return centre, reach
+
+
+def _draw_merge(b: int, d: int, rate: float, generator: torch.Generator, turn: bool):
+    """The draws of a merge of B scenes in D dimensions, in this order: which scenes get a
+    partner (chosen [B]), its rotation (`turn` only), a direction [B, D] and a gap [B] in
+    [0, 0.5). Returns (chosen, partner [B], rot or None, direction, gap)."""
     chosen = (torch.rand(b, generator=generator) < rate) & (b > 1)
     partner = torch.roll(torch.arange(b), -1)
-    seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
-    x = torch.where(seen[..., None], keypoints, torch.zeros_like(keypoints))
-    count = seen.sum((1, 2)).clamp(min=1)[:, None]
-    centre = x.sum((1, 2)) / count  # [B, D]
-    reach = torch.where(seen, (x - centre[:, None, None]).norm(dim=-1), 0.0).amax((1, 2))
-    rot = _rotations(b, d, generator)
+    rot = _rotations(b, d, generator) if turn else None
     if d == 2:
         heading = torch.rand(b, generator=generator) * 2 * torch.pi
         direction = torch.stack([torch.cos(heading), torch.sin(heading)], -1)
@@ -168,13 +225,19 @@ def merge_scenes(
         direction = torch.randn(b, d, generator=generator)
         direction = direction / direction.norm(dim=-1, keepdim=True).clamp(min=1e-12)
     gap = torch.rand(b, generator=generator) * 0.5
-    other = _turn(keypoints[partner] - centre[partner][:, None, None], rot)
+    return chosen, partner, rot, direction, gap
+
+
+def _place(centre, reach, partner, direction, gap) -> torch.Tensor:
+    """Where the partner's centre goes [B, D]: its ball and scene b's apart by the gap."""
     apart = (reach + reach[partner]) * (1.0 + gap)
-    place = centre + apart[:, None] * direction
-    other = other + place.to(x.dtype)[:, None, None]
-    joined = mask[partner] & chosen[:, None]
-    other = torch.where(joined[:, :, None, None], other, torch.full_like(other, torch.nan))
+    return centre + apart[:, None] * direction
+
+
+def _joined_adjacency(adjacency: torch.Tensor, partner: torch.Tensor, joined: torch.Tensor):
+    """[B, 2K, 2K]: each scene's links, then its partner's among the joined keypoints."""
+    b, k = joined.shape
     adj = adjacency.new_zeros(b, 2 * k, 2 * k)
     adj[:, :k, :k] = adjacency
     adj[:, k:, k:] = adjacency[partner] * joined[:, :, None] * joined[:, None, :]
-    return torch.cat([keypoints, other], 1), torch.cat([mask, joined], 1), adj
+    return adj

@@ -208,9 +208,15 @@ class PairDataModule(EpisodeDataModule):
 
 
 class ObjectDataModule(EpisodeDataModule):
-    """One sample per episode, padded to K_max, with a key-padding mask."""
+    """One sample per episode, padded to K_max, with a key-padding mask. merge_features=True:
+    `augment.merge` sets scenes beside each other in the features (for the transformer, which
+    reads x-y, jerk and PSD), not in the raw keypoints."""
 
     level = "object"
+
+    def __init__(self, *args, merge_features: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.merge_features = merge_features
 
     def _dataset(self, part: str) -> Dataset:
         if part != "train" or not self.augment.active:
@@ -218,5 +224,9 @@ class ObjectDataModule(EpisodeDataModule):
         arrays = self.episodes.arrays
         scale = episode_link_scale(arrays["keypoints"], arrays["links"])
         return ObjectBatches(
-            self.tensors, self.parts[part], self.augment, torch.as_tensor(scale).float()
+            self.tensors,
+            self.parts[part],
+            self.augment,
+            torch.as_tensor(scale).float(),
+            merge_features=self.merge_features,
         )

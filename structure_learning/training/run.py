@@ -115,10 +115,11 @@ def build_datamodule(
     except ValueError as err:
         raise DataError(str(err)) from None
     # an object-level feature model (the transformer) sees each batch through its mask, so
-    # removed keypoints reach it; every other option changes raw positions its features do not
-    # read again
-    if MODEL_LEVEL[name] == "object" and not reads_positions_only(name):
-        spec = dataclasses.replace(spec, remove=0.0)
+    # removed keypoints reach it, and merged scenes are built from its features; every other
+    # option changes raw positions its features do not read again
+    features_object = MODEL_LEVEL[name] == "object" and not reads_positions_only(name)
+    if features_object:
+        spec = dataclasses.replace(spec, remove=0.0, merge=0.0)
     if spec.active and not reads_positions_only(name):
         raise DataError(
             f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "
@@ -131,7 +132,7 @@ def build_datamodule(
             context=needs_context(name),
             group_by_episode=bool(cfg.model.get("group_by_episode", False)),
         )
-    return ObjectDataModule(**kwargs)
+    return ObjectDataModule(**kwargs, merge_features=features_object)
 
 
 def _augment(cfg: DictConfig) -> dict:

@@ -348,6 +348,29 @@ def test_the_transformer_trains_on_scenes_with_keypoints_left_out(make_cfg):
         assert "\n" not in str(err.value)
 
 
+def test_the_transformer_trains_on_merged_scenes(make_cfg):
+    """augment.merge with the transformer: training batches hold 2 K_max slots, some scenes with
+    a second one beside them in the features (none of its pairs linked to the first); validation
+    and test scenes stay single; a short run trains and tests."""
+    from structure_learning.training.run import build_datamodule
+
+    dm = build_datamodule(make_cfg("transformer", "augment.merge=1.0"))
+    dm.setup("fit")
+    k = dm.k_max
+    merged = 0
+    for batch in dm.train_dataloader():
+        assert batch["xy"].shape[1] == 2 * k and batch["adjacency"].shape[1:] == (2 * k, 2 * k)
+        assert "keypoints" not in batch  # the raw keypoints were not merged: not served
+        assert not batch["adjacency"][:, :k, k:].any()
+        merged += int(batch["mask"][:, k:].any(1).sum())
+    assert merged > 0
+    for batch in dm.val_dataloader():
+        assert batch["xy"].shape[1] == k
+    cfg = make_cfg("transformer", "augment.merge=0.5", "trainer.max_epochs=1")
+    metrics, _ = train(cfg)
+    assert 0.0 <= metrics["test"]["f1"] <= 1.0
+
+
 def test_a_model_reads_the_features_its_config_names(make_cfg):
     """model.features goes over `features` for that model only (the transformer's log PSD),
     and reaches the DataModule and so the checkpoint; an unknown setting is one line."""
