@@ -64,6 +64,7 @@ class StructureModule(L.LightningModule):
         features: dict | None = None,
         k_max: int | None = None,
         output_bias: float | None = None,
+        two_apart_weight: float = 1.0,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -100,9 +101,28 @@ class StructureModule(L.LightningModule):
 
     def training_step(self, batch, batch_idx):
         logits, target, _ = self._scores(batch)
-        loss = self._loss(logits, target)
+        weight = self._two_apart(batch)
+        if weight is None:
+            loss = self._loss(logits, target)
+        else:
+            pw = self.hparams.pos_weight
+            pos_weight = None if pw is None else torch.tensor(float(pw), device=logits.device)
+            loss = F.binary_cross_entropy_with_logits(
+                logits, target, weight=weight, pos_weight=pos_weight
+            )
         self.log("train_loss", loss, on_step=True, on_epoch=True, batch_size=len(target))
         return loss
+
+    def _two_apart(self, batch) -> torch.Tensor | None:
+        """[P] loss weights of an object-level batch's counted pairs: `two_apart_weight` for the
+        non-links whose keypoints share a linked neighbour, 1 elsewhere (None: all 1)."""
+        w = float(self.hparams.two_apart_weight)
+        if self.level == "pair" or w == 1.0:
+            return None
+        a = batch["adjacency"]
+        two = (torch.bmm(a, a) > 0) & (a == 0)
+        m = unordered_pair_mask(batch["mask"])
+        return torch.where(two[m], w, 1.0).to(a.dtype)
 
     def validation_step(self, batch, batch_idx):
         logits, target, _ = self._scores(batch)

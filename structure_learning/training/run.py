@@ -235,6 +235,7 @@ def build_module(cfg: DictConfig, dm) -> StructureModule:
         features=dict(dm.features),  # with the ranges fitted on the training part
         k_max=dm.k_max,
         output_bias=_output_bias(m.get("output_bias"), dm),
+        two_apart_weight=float(m.get("two_apart_weight", 1.0)),
     )
 
 

@@ -348,6 +348,27 @@ def test_the_transformer_trains_on_scenes_with_keypoints_left_out(make_cfg):
         assert "\n" not in str(err.value)
 
 
+def test_two_apart_weight_weighs_the_non_links_that_share_a_neighbour():
+    """`+model.two_apart_weight=W` (object level): the loss weight of a non-link whose two
+    keypoints share a linked neighbour is W, every other counted pair's 1; 1 is the plain loss."""
+    from structure_learning.pairs import unordered_pair_mask
+    from structure_learning.training.lightning_module import StructureModule
+
+    tiny = {"hidden": 4, "d_model": 8, "heads": 2, "encoder_layers": 1, "feedforward": 8,
+            "head_dim": 8, "embed": "final"}  # fmt: skip
+    a = torch.zeros(1, 5, 5)
+    for i, j in [(0, 1), (1, 2), (2, 3)]:  # a chain 0-1-2-3; keypoint 4 is padding
+        a[0, i, j] = a[0, j, i] = 1
+    batch = {"adjacency": a, "mask": torch.tensor([[True, True, True, True, False]])}
+    module = StructureModule("transformer", tiny, two_apart_weight=3.0)
+    weight = module._two_apart(batch)
+    m = unordered_pair_mask(batch["mask"])[0]
+    pairs = [(int(i), int(j)) for i, j in zip(*torch.nonzero(m, as_tuple=True))]
+    expect = [3.0 if (i, j) in [(0, 2), (1, 3)] else 1.0 for i, j in pairs]
+    assert weight.tolist() == expect
+    assert StructureModule("transformer", tiny)._two_apart(batch) is None
+
+
 def test_the_transformer_trains_on_merged_scenes(make_cfg):
     """augment.merge with the transformer: training batches hold 2 K_max slots, some scenes with
     a second one beside them in the features (none of its pairs linked to the first); validation
