@@ -18,6 +18,12 @@ moves as a link's does:
 It also prints the test part's share of such non-links and the F1 a model would score that
 called every link and every such pair linked and nothing else: what reading one pair's distance
 alone reaches on these scenes (the `rigidity` row on fixed arms).
+
+    python bench/errors.py RUN_DIR --spread
+
+adds how much the distance changes (its coefficient of variation over the clip, median and
+10 %-90 %) for the links, for the other false links (neither rigid nor slide-like) and for the
+other non-links the run rejects: whether the false links move as little as links do.
 """
 
 from __future__ import annotations
@@ -39,9 +45,7 @@ def pair_kinds(truth: np.ndarray, x: np.ndarray) -> np.ndarray:
     """[k, k] str array of one scene (`truth` [k, k] bool, keypoints `x` [T, k, D]): "rigid"
     where the pair's distance is rigid, "slide-like" for the non-links whose distance changes
     only through one sliding link (module docstring), "" elsewhere."""
-    d = np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
-    cv = np.nanstd(d, 0) / np.maximum(np.nanmean(d, 0), 1e-12)
-    rigid = cv < RIGID_CV
+    rigid = distance_cv(x) < RIGID_CV
     out = np.where(rigid, "rigid", "").astype(object)
     slide = truth & ~rigid
     for u, w in zip(*np.nonzero(np.triu(~truth & ~rigid, 1))):
@@ -83,6 +87,7 @@ def errors(run: Path, threshold: float | None = None) -> dict:
         probs, truth, n_kp = f["probs"][:], f["adjacency"][:], f["n_keypoints"][:]
         keypoints = f["keypoints"][:]
     tp = fp = fn = links = 0
+    spread: dict[str, list] = {"links": [], "other false links": [], "other rejected": []}
     apart: Counter = Counter()
     kind_fp: Counter = Counter()
     like: Counter = Counter()  # non-links of the test part by kind
@@ -98,6 +103,12 @@ def errors(run: Path, threshold: float | None = None) -> dict:
         i, j = np.triu_indices(k, 1)
         links += int(a[i, j].sum())
         like.update(str(c) for c in kind[i, j][~a[i, j]] if c)
+        cv = distance_cv(x)[i, j]
+        other = ~a[i, j] & (kind[i, j] == "")
+        called = p[:k, :k][i, j] >= t
+        spread["links"].append(cv[a[i, j]])
+        spread["other false links"].append(cv[other & called])
+        spread["other rejected"].append(cv[other & ~called])
     called = links + sum(like.values())
     return {
         "threshold": t,
@@ -112,13 +123,25 @@ def errors(run: Path, threshold: float | None = None) -> dict:
         "slide_like_non_links": like["slide-like"],
         # every link and every non-link that moves like one called linked, nothing else
         "distance_f1": 2 * links / max(links + called, 1),
+        "distance_cv": {name: np.concatenate(v) for name, v in spread.items()},
     }
+
+
+def distance_cv(x: np.ndarray) -> np.ndarray:
+    """[k, k] coefficient of variation of each pair's distance over the clip (x [T, k, D])."""
+    d = np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
+    return np.nanstd(d, 0) / np.maximum(np.nanmean(d, 0), 1e-12)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="*", help="run directories holding predictions.h5")
     ap.add_argument("--threshold", type=float, default=None)
+    ap.add_argument(
+        "--spread",
+        action="store_true",
+        help="how much the distances of links and false links change",
+    )
     args = ap.parse_args(argv)
     if not args.runs:  # `make bench` runs every script without arguments
         print(
@@ -140,6 +163,15 @@ def main(argv=None) -> int:
             f"{e['slide_like_non_links']} slide-like non-links, F1 {100 * e['distance_f1']:.2f} "
             "calling those linked"
         )
+        if args.spread:
+            parts = []
+            for name, cv in e["distance_cv"].items():
+                if len(cv):
+                    lo, mid, hi = np.percentile(cv, [10, 50, 90])
+                    parts.append(f"{name} ({len(cv)}) {mid:.3f} ({lo:.3f}-{hi:.3f})")
+                else:
+                    parts.append(f"{name} (0)")
+            print(f"  distance CV, median (10-90 %): {'; '.join(parts)}")
     return 0
 
 

@@ -97,6 +97,14 @@ def test_the_run_summary_counts_false_links_by_kind_and_the_distance_f1(tmp_path
     out = capsys.readouterr().out
     assert "false 3 (rigid 1, slide-like 1), missed 1" in out
     assert "F1 76.92 calling those linked" in out
+    # --spread: the distance's coefficient of variation of links, other false and rejected pairs
+    cv = errors.distance_cv(x)
+    spread = e["distance_cv"]
+    assert sorted(spread["other false links"]) == [pytest.approx(cv[1, 4])]  # v-c, across a hinge
+    assert len(spread["links"]) == 5 and min(spread["links"]) < 1e-6  # rigid links keep theirs
+    assert len(spread["other rejected"]) == 15 - 5 - 3 - 1  # pairs, links, kinds, v-c
+    assert errors.main([str(run), "--spread"]) == 0
+    assert "other false links (1) " in capsys.readouterr().out
     assert errors.main([str(tmp_path / "nothing")]) == 2
 
 
