@@ -184,6 +184,15 @@ def model_kwargs(cfg: DictConfig, k_max: int) -> dict:
                 f"model {name} has model.net.k_max={kwargs['k_max']} but the data has up to "
                 f"{k_max} keypoints per episode; set model.net.k_max=null"
             )
+    positions = int(kwargs.get("positions") or 0)
+    merged = bool((cfg.get("augment") or {}).get("merge"))
+    largest = k_max * (2 if merged else 1)  # augment.merge: two scenes side by side
+    if 0 < positions < largest:
+        why = " (augment.merge puts two scenes in one)" if merged else ""
+        raise DataError(
+            f"model.net.positions={positions} indices, but the scenes hold up to {largest} "
+            f"keypoints{why}; set model.net.positions={largest} or more"
+        )
     try:
         model_config(name, **kwargs)
     except (TypeError, ValueError) as err:

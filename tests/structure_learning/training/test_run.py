@@ -390,6 +390,14 @@ def test_the_transformer_trains_on_merged_scenes(make_cfg):
     cfg = make_cfg("transformer", "augment.merge=0.5", "trainer.max_epochs=1")
     metrics, _ = train(cfg)
     assert 0.0 <= metrics["test"]["f1"] <= 1.0
+    # index embeddings need an index for every keypoint of a training scene, merged or not
+    for option, largest in (("model.net.positions=2", k), ("augment.merge=0.5", 2 * k)):
+        extra = (
+            [option] if option.startswith("model") else ["model.net.positions=" + str(k), option]
+        )
+        with pytest.raises(DataError, match=f"hold up to {largest} keypoints") as err:
+            train(make_cfg("transformer", *extra, "trainer.max_epochs=1", out="pos"))
+        assert "\n" not in str(err.value)
 
 
 def test_a_model_reads_the_features_its_config_names(make_cfg):
