@@ -94,22 +94,18 @@ class StructureModule(L.LightningModule):
         m = unordered_pair_mask(batch["mask"])
         return logits[m], batch["adjacency"][m], logits
 
-    def _loss(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    def _loss(
+        self, logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None = None
+    ) -> torch.Tensor:
         pw = self.hparams.pos_weight
         pos_weight = None if pw is None else torch.tensor(float(pw), device=logits.device)
-        return F.binary_cross_entropy_with_logits(logits, target, pos_weight=pos_weight)
+        return F.binary_cross_entropy_with_logits(
+            logits, target, weight=weight, pos_weight=pos_weight
+        )
 
     def training_step(self, batch, batch_idx):
         logits, target, _ = self._scores(batch)
-        weight = self._two_apart(batch)
-        if weight is None:
-            loss = self._loss(logits, target)
-        else:
-            pw = self.hparams.pos_weight
-            pos_weight = None if pw is None else torch.tensor(float(pw), device=logits.device)
-            loss = F.binary_cross_entropy_with_logits(
-                logits, target, weight=weight, pos_weight=pos_weight
-            )
+        loss = self._loss(logits, target, self._two_apart(batch))
         self.log("train_loss", loss, on_step=True, on_epoch=True, batch_size=len(target))
         return loss
 
