@@ -35,12 +35,16 @@ class Augment:
     # whose inputs are computed once, can use them too; corruption.turned_copies); not part of
     # `active`
     copies: int = 0
+    # each of those copies also plays backwards with probability 1/2 (corruption.turned_copies)
+    reverse: bool = False
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
         check_ranges(self, "augment", at_least_zero=("noise",))
         if isinstance(self.copies, bool) or int(self.copies) != self.copies or self.copies < 0:
             raise ValueError(f"augment.copies must be a whole number >= 0, got {self.copies}")
+        if self.reverse and not self.copies:
+            raise ValueError("model.reverse plays the turned copies backwards: set model.copies too")
         check_ranges(self, "augment", fractions=("merge",), rates=("missing", "remove"))
 
     @property

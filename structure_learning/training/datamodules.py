@@ -94,9 +94,13 @@ class EpisodeDataModule(L.LightningDataModule):
         self.features = fit_feature_ranges(self.episodes, self.parts, self.features)
         if self.augment.copies:
             self.episodes, self.parts = turned_copies(
-                self.episodes, self.parts, self.augment.copies, self.seed
+                self.episodes, self.parts, self.augment.copies, self.seed, self.augment.reverse
             )
-            log.info("training part: %d turned copies of each episode", self.augment.copies)
+            log.info(
+                "training part: %d turned copies of each episode%s",
+                self.augment.copies,
+                ", each played backwards with probability 1/2" if self.augment.reverse else "",
+            )
         self.tensors = episode_tensors(self.episodes, self.features, self.path)
         self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
         counts = self.pair_counts

@@ -140,6 +140,8 @@ def _augment(cfg: DictConfig) -> dict:
     copies of the training episodes) and `model.remove` (each keypoint left out of a training
     scene with this probability, unless `augment.remove` is set)."""
     aug = {**(_container(cfg.get("augment")) or {}), "copies": int(cfg.model.get("copies", 0))}
+    if cfg.model.get("reverse"):  # model.reverse: those copies also played backwards
+        aug["reverse"] = bool(cfg.model.reverse)
     if not aug.get("remove") and cfg.model.get("remove"):
         aug["remove"] = float(cfg.model.remove)
     return aug
