@@ -22,7 +22,7 @@ scene in its plane), drawn per episode; planar scenes are the plane z = 0, the s
 trained on a spatial file are projected in 3-D. The summary (mean and sample std of F1 over the
 seeds of each source cell) goes to --out as evaluate.json, evaluate.md and a figure: F1
 against the setting (`view`: against tilt, one line per perspective), or F1 against the number
-of keypoints K.
+of keypoints K (`size`, whose evaluate.md also gives F1 per structure family of the files).
 """
 
 from __future__ import annotations
@@ -275,12 +275,14 @@ def summarise(results: list[tuple[dict, str, dict]], kind: str, settings: list[s
             _row_key(source),
             {"model": source["model"], "data": source["data"], "kinematics": source["kinematics"],
              "config_id": source["config_id"], "trained_with": source.get("trained_with", ""),
-             "seeds": set(), "f1": {}, "by_k": {}},
+             "seeds": set(), "f1": {}, "by_k": {}, "by_family": {}},
         )  # fmt: skip
         row["seeds"].add(int(source["seed"]))
         row["f1"].setdefault(name, []).append(result["test"]["f1"])
         for k, f1 in (result.get("per_n_keypoints_f1") or {}).items():
             row["by_k"].setdefault(int(k), []).append(f1)
+        for family, f1 in (result.get("per_family_f1") or {}).items():
+            row["by_family"].setdefault(family, []).append(f1)
     out_rows = []
     for row in rows.values():
         out_rows.append(
@@ -290,6 +292,9 @@ def summarise(results: list[tuple[dict, str, dict]], kind: str, settings: list[s
                 "f1": {s: Stat.of(row["f1"].get(s, [])).to_json() for s in settings},
                 "f1_by_n_keypoints": {
                     str(k): Stat.of(v).to_json() for k, v in sorted(row["by_k"].items())
+                },
+                "f1_by_family": {
+                    f: Stat.of(v).to_json() for f, v in sorted(row["by_family"].items())
                 },
             }
         )
@@ -330,19 +335,30 @@ def write_summary(summary: dict, out: Path) -> None:
         cells = [_pct(row["f1"][s]) for s in settings]
         md.append(f"| {_label(row)} | {len(row['seeds'])} | " + " | ".join(cells) + " |")
     if summary["kind"] == "size":
-        ks = sorted({int(k) for r in summary["rows"] for k in r["f1_by_n_keypoints"]})
-        md += ["", "F1 % against the number of keypoints K in the scene:", ""]
-        md += ["| model | " + " | ".join(str(k) for k in ks) + " |", "|---|" + "---|" * len(ks)]
-        for row in summary["rows"]:
-            by = row["f1_by_n_keypoints"]
-            md.append(
-                f"| {_label(row)} | "
-                + " | ".join(_pct(by[str(k)]) if str(k) in by else "" for k in ks)
-                + " |"
-            )
+        ks = [
+            str(k)
+            for k in sorted({int(k) for r in summary["rows"] for k in r["f1_by_n_keypoints"]})
+        ]
+        md += _by_table(summary, "f1_by_n_keypoints", ks, "the number of keypoints K in the scene")
+        families = sorted({f for r in summary["rows"] for f in r.get("f1_by_family", {})})
+        md += _by_table(summary, "f1_by_family", families, "the structure family (arms.families)")
     (out / "evaluate.md").write_text("\n".join(md) + "\n")
     (out / "evaluate.json").write_text(json.dumps(summary, indent=2) + "\n")
     _figure(summary, out / "evaluate.png")
+
+
+def _by_table(summary: dict, key: str, columns: list[str], what: str) -> list[str]:
+    """The markdown lines of F1 % against `what`: one row per cell, a column per value."""
+    md = ["", f"F1 % against {what}:", ""]
+    md += ["| model | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
+    for row in summary["rows"]:
+        by = row.get(key, {})
+        md.append(
+            f"| {_label(row)} | "
+            + " | ".join(_pct(by[c]) if c in by else "" for c in columns)
+            + " |"
+        )
+    return md
 
 
 def _lines(summary: dict) -> tuple[str, list[tuple[str, list, list[dict]]]]:

@@ -88,6 +88,11 @@ def test_size_scores_every_episode_of_other_files_by_k(runs, tmp_path):
     row = summary["rows"][0]
     n = read_episodes(other)["n_keypoints"]
     assert sorted(int(k) for k in row["f1_by_n_keypoints"]) == sorted(set(n.tolist()))
+    # and per structure family of the file, in evaluate.json and evaluate.md
+    families = sorted(set(read_episodes(other)["structure"].tolist()))
+    assert sorted(row["f1_by_family"]) == families
+    md = (tmp_path / "evaluate.md").read_text()
+    assert "F1 % against the structure family" in md and all(f in md for f in families)
     run = json.loads(
         (tmp_path / "runs" / "relational" / "data=multi_fixed" / "metrics.json").read_text()
     )
