@@ -19,6 +19,10 @@ It also prints the test part's share of such non-links and the F1 a model would 
 called every link and every such pair linked and nothing else: what reading one pair's distance
 alone reaches on these scenes (the `rigidity` row on fixed arms).
 
+    python bench/errors.py RUN_DIR --family parallel3
+
+counts the test episodes of one structure family only.
+
     python bench/errors.py RUN_DIR --spread
 
 adds how much the distance changes (its coefficient of variation over the clip, median and
@@ -81,11 +85,21 @@ def classify(
     return int((a & p).sum()), int(wrong.sum()), int((a & ~p).sum()), kinds
 
 
-def errors(run: Path, threshold: float | None = None) -> dict:
+def errors(run: Path, threshold: float | None = None, family: str | None = None) -> dict:
+    """The counts of the module docstring, over the test episodes of `run` (those of structure
+    family `family` only, when it is given)."""
     with h5py.File(run / "predictions.h5", "r") as f:
         t = float(f.attrs.get("threshold", 0.5)) if threshold is None else threshold
         probs, truth, n_kp = f["probs"][:], f["adjacency"][:], f["n_keypoints"][:]
         keypoints = f["keypoints"][:]
+        if family is not None:
+            names = np.array([s.decode() if isinstance(s, bytes) else s for s in f["structure"][:]])
+            if family not in names:
+                raise ValueError(
+                    f"no test episode of family {family} (the run has {', '.join(sorted(set(names)))})"
+                )
+            keep = names == family
+            probs, truth, n_kp, keypoints = probs[keep], truth[keep], n_kp[keep], keypoints[keep]
     tp = fp = fn = links = 0
     spread: dict[str, list] = {"links": [], "other false links": [], "other rejected": []}
     apart: Counter = Counter()
@@ -137,6 +151,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="*", help="run directories holding predictions.h5")
     ap.add_argument("--threshold", type=float, default=None)
+    ap.add_argument("--family", default=None, help="count only the test episodes of this family")
     ap.add_argument(
         "--spread",
         action="store_true",
@@ -152,7 +167,11 @@ def main(argv=None) -> int:
         if not (run / "predictions.h5").is_file():
             print(f"{run}: no predictions.h5", file=sys.stderr)
             return 2
-        e = errors(run, args.threshold)
+        try:
+            e = errors(run, args.threshold, args.family)
+        except ValueError as err:
+            print(f"{run}: {err}", file=sys.stderr)
+            return 2
         hops = ", ".join(
             f"{'other object' if h < 0 else h}: {n}" for h, n in sorted(e["fp_hops"].items())
         )

@@ -117,3 +117,25 @@ def test_the_kinds_do_not_depend_on_the_frame_of_3d_keypoints():
     kinds = errors.pair_kinds(truth, lifted @ turn.T)
     assert (kinds == errors.pair_kinds(truth, x)).all()
     assert kinds[0, 3] == "slide-like" and kinds[0, 2] == "rigid"
+
+
+def test_family_counts_only_that_familys_episodes(tmp_path, capsys):
+    errors = _bench()
+    x, truth = _scene()
+    wrong = truth.copy()
+    wrong[0, 2] = wrong[2, 0] = True  # one false link, in the second episode only
+    run = tmp_path / "run"
+    run.mkdir()
+    with h5py.File(run / "predictions.h5", "w") as f:
+        f["probs"] = np.stack([truth, wrong]).astype(np.float32)
+        f["adjacency"] = np.stack([truth, truth]).astype(np.uint8)
+        f["n_keypoints"] = np.array([6, 6])
+        f["keypoints"] = np.stack([x, x]).astype(np.float32)
+        f["structure"] = np.array([b"chain3", b"parallel3"])
+        f.attrs["threshold"] = 0.5
+    assert errors.errors(run)["fp"] == 1
+    assert errors.errors(run, family="chain3")["fp"] == 0
+    one = errors.errors(run, family="parallel3")
+    assert (one["tp"], one["fp"], one["links"]) == (5, 1, 5)
+    assert errors.main([str(run), "--family", "truss4"]) == 2
+    assert "no test episode of family truss4" in capsys.readouterr().err
