@@ -37,9 +37,10 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-import h5py
 import numpy as np
 from scipy.sparse.csgraph import shortest_path
+
+from structure_learning.reporting.figures import read_predictions
 
 RIGID_CV = 1e-3  # coefficient of variation of a distance below which a pair is rigid
 FIXED_ANGLE = 1e-3  # std (rad) of an angle below which it is fixed
@@ -88,18 +89,16 @@ def classify(
 def errors(run: Path, threshold: float | None = None, family: str | None = None) -> dict:
     """The counts of the module docstring, over the test episodes of `run` (those of structure
     family `family` only, when it is given)."""
-    with h5py.File(run / "predictions.h5", "r") as f:
-        t = float(f.attrs.get("threshold", 0.5)) if threshold is None else threshold
-        probs, truth, n_kp = f["probs"][:], f["adjacency"][:], f["n_keypoints"][:]
-        keypoints = f["keypoints"][:]
-        if family is not None:
-            names = np.array([s.decode() if isinstance(s, bytes) else s for s in f["structure"][:]])
-            if family not in names:
-                raise ValueError(
-                    f"no test episode of family {family} (the run has {', '.join(sorted(set(names)))})"
-                )
-            keep = names == family
-            probs, truth, n_kp, keypoints = probs[keep], truth[keep], n_kp[keep], keypoints[keep]
+    names = ["probs", "adjacency", "n_keypoints", "keypoints"] + (["structure"] if family else [])
+    pred = read_predictions(run / "predictions.h5", names)
+    t = float(pred["threshold"]) if threshold is None else threshold
+    probs, truth, n_kp, keypoints = (pred[n] for n in names[:4])
+    if family is not None:
+        if family not in pred["structure"]:
+            have = ", ".join(sorted(set(pred["structure"])))
+            raise ValueError(f"no test episode of family {family} (the run has {have})")
+        keep = pred["structure"] == family
+        probs, truth, n_kp, keypoints = probs[keep], truth[keep], n_kp[keep], keypoints[keep]
     tp = fp = fn = links = 0
     spread: dict[str, list] = {"links": [], "other false links": [], "other rejected": []}
     apart: Counter = Counter()
