@@ -7,7 +7,6 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 TORCH  ?= torch==2.13.0
-export MUJOCO_GL ?= osmesa
 
 .PHONY: help install gl dataset dataset-extra default-model train sweep report robustness size demo test \
 	test-full lint bench clean
@@ -105,7 +104,7 @@ size: install ## F1 of finished runs (RUNS="dir ...") on longer arms and more ar
 demo: install gl ## the main job on a small embedded default: data, train, report (<10 min on 2 cores)
 	$(PY) -m structure_learning.demo $(ARGS)
 
-test: install ## lint and the fast test suite (what .ci/run calls)
+test: install gl ## lint and the fast test suite (what .ci/run calls)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest

@@ -3,6 +3,10 @@ coordinates or through a camera (`arms.camera`), recorded to HDF5."""
 
 from pathlib import Path
 
+from arms.gl import choose_backend
+
+choose_backend()  # before any module of the package imports mujoco
+
 __all__ = ["help_groups", "shared_dir"]
 
 _HERE = Path(__file__).resolve().parent

@@ -12,12 +12,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+import h5py
+import numpy as np
 
-import h5py  # noqa: E402
-import numpy as np  # noqa: E402
-
-from arms.camera import CameraView, mujoco_camera, project, scene_frame  # noqa: E402
+from arms.camera import CameraView, mujoco_camera, project, scene_frame
+from arms.gl import render_problem
 
 #: how spatial arms without a camera are drawn: from above and aside, a little perspective
 SPATIAL_VIEW = CameraView(tilt=55.0, azimuth=20.0, perspective=0.2)
@@ -215,7 +214,10 @@ def render_episode(
         times = list(range(0, T, 2))
     used = backend
     imgs = None
-    if backend in ("auto", "mujoco"):
+    problem = render_problem() if backend in ("auto", "mujoco") else None
+    if backend == "mujoco" and problem:
+        raise RenderError(f"{problem}; try --backend matplotlib")
+    if backend in ("auto", "mujoco") and not problem:
         try:
             imgs = _frames_mujoco(ep, times, size)
             used = "mujoco"

@@ -92,7 +92,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (ROOT / "train.py").is_file():
         print(f"error: {ROOT / 'train.py'} not found; run the demo from a clone", file=sys.stderr)
         return 2
-    os.environ.setdefault("MUJOCO_GL", "osmesa")
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # one thread per training process
         os.environ.setdefault(var, "1")
     tic = time.perf_counter()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -156,8 +155,12 @@ def test_mujoco_camera_pose_matches_project(view):
 @pytest.mark.parametrize("view", VIEWS)
 def test_mujoco_render_shows_the_projected_point(view):
     """A red sphere rendered through `mujoco_camera` lands at `project`'s pixel."""
-    os.environ.setdefault("MUJOCO_GL", "osmesa")
     import mujoco
+
+    from arms.gl import render_problem
+
+    if render_problem():
+        pytest.skip(render_problem())
 
     size, extent = 200, 1.0
     centre = np.array([0.2, -0.1, 0.0])
@@ -170,8 +173,8 @@ def test_mujoco_render_shows_the_projected_point(view):
         with mujoco.Renderer(m, size, size) as r:
             r.update_scene(d, camera="view")
             img = r.render().astype(float)
-    except Exception as err:  # pragma: no cover - a machine without any GL
-        pytest.skip(f"no MuJoCo rendering here: {err}")
+    except Exception as err:  # pragma: no cover - the probe rendered, this did not
+        pytest.fail(f"MuJoCo rendering failed after its probe succeeded: {err}")
     red = (img[..., 0] > 100) & (img[..., 1] < 60)
     assert red.sum() > 10
     rows, cols = np.nonzero(red)

@@ -126,13 +126,16 @@ def test_render_png_and_gif(datasets, tmp_path, monkeypatch, capsys):
 
 
 def test_render_with_mujoco(datasets, tmp_path):
-    """MuJoCo's renderer (osmesa here); where no GL exists it must still fall back."""
+    """MuJoCo's renderer where it can render here; where no GL exists it falls back."""
+    from arms.gl import render_problem
+
     png = tmp_path / "m.png"
     r = run_cli(
         "render", str(datasets["fixed"]), "--episode", "0", "--out", str(png), "--size", "64"
     )
     assert r.returncode == 0, r.stderr
-    assert png.exists() and ("(mujoco)" in r.stdout or "(matplotlib)" in r.stdout)
+    assert png.exists()
+    assert ("(matplotlib)" if render_problem() else "(mujoco)") in r.stdout
 
 
 def test_help_lists_the_generator_groups_only():
