@@ -36,4 +36,3 @@ def test_render_falls_back_to_matplotlib_where_mujoco_cannot_render(datasets, tm
     r = _child(code, "glfw")
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "matplotlib" and (tmp_path / "a.png").exists()
-
