@@ -31,6 +31,7 @@ times the mean link length in that view's image):
 - `tilt30`: the front view from 30 degrees above, perspective 0.3 (arms.camera; the camera
   keeps the whole clip in view: its extent is the clip's bounding box).
 
+The predicted links are those the API claims (`StructureResult.adjacency` at `--threshold`).
 Printed, pooled over all clips of all files (name=value lines): `f1_<view>` and
 `f1_<view>_noisy`; `f1_<view>[_noisy]_rigid_excluded`, the F1 leaving out the pairs that are
 rigid in 3-D and not linked (two sites on one body, such as the two hips on the pelvis: the
@@ -505,12 +506,13 @@ def rigid_nonlinks(x: np.ndarray, truth: np.ndarray, cv: float) -> np.ndarray:
     return out
 
 
-def score(prob: np.ndarray, truth: np.ndarray, threshold: float, exclude=None) -> dict:
-    """tp, fp, fn over the pairs i < j, leaving out `exclude` [K, K]; the wrong pairs."""
+def score(links: np.ndarray, truth: np.ndarray, exclude=None) -> dict:
+    """tp, fp, fn of predicted `links` [K, K] over the pairs i < j, leaving out `exclude`
+    [K, K]; the wrong pairs (all of them)."""
     k = len(truth)
     iu = np.triu_indices(k, 1)
     keep = np.ones(len(iu[0]), bool) if exclude is None else ~exclude[iu]
-    pred, lab = prob[iu] >= threshold, truth[iu]
+    pred, lab = links[iu] > 0, truth[iu]
     return {
         "tp": int((pred & lab & keep).sum()),
         "fp": int((pred & ~lab & keep).sum()),
@@ -599,9 +601,9 @@ def run(files: list[dict], predictor, args) -> dict:
                 "views": {},
             }
             for (view, noise), res in zip(keys, results):
-                p = res.probabilities
-                s_all = score(p, truth, args.threshold)
-                s_rig = score(p, truth, args.threshold, exclude=rigid)
+                p = res.probabilities  # the links are the API's: `adjacency` at the threshold
+                s_all = score(res.adjacency, truth)
+                s_rig = score(res.adjacency, truth, exclude=rigid)
                 rec["views"].setdefault(view, {})[noise] = {
                     "all": s_all,
                     "rigid_excluded": {n: s_rig[n] for n in ("tp", "fp", "fn")},
