@@ -231,3 +231,170 @@ def crowded_scene(
     a = side_by_side_adjacency(k, per_chain)
     order = np.random.default_rng(seed).permutation(k)
     return x[:, order].astype(np.float64), a[np.ix_(order, order)]
+
+
+# -- scenes without structure, or of independent movers ---------------------------------------
+#
+# Each maker takes (k, t, dim, seed) and returns (keypoints [T, K, dim] float64, adjacency
+# [K, K] uint8). Positions lie in a box of side about 2 (like the arms' bases), the keypoint
+# order is shuffled (it carries no structure), and one seed gives one scene.
+
+
+def _smooth(rng: np.random.Generator, t: int, shape: tuple, amplitude=(0.2, 0.6)) -> np.ndarray:
+    """[T, *shape] smooth signals about 0: three sines per signal, 0.5-3 cycles in the clip."""
+    time = np.arange(t) / t
+    out = np.zeros((t,) + tuple(shape))
+    for _ in range(3):
+        amp = rng.uniform(*amplitude, size=shape) / 3
+        freq = rng.uniform(0.5, 3.0, size=shape)
+        phase = rng.uniform(0, 2 * np.pi, size=shape)
+        out += amp * np.sin(2 * np.pi * freq * time.reshape((t,) + (1,) * len(shape)) + phase)
+    return out
+
+
+def _rotations(rng: np.random.Generator, t: int, dim: int) -> np.ndarray:
+    """[T, dim, dim] a smoothly turning orientation: 2-D an angle, 3-D a rotation vector, each
+    a random start plus smooth turns of 0.5-1.5 rad."""
+    if dim == 2:
+        a = rng.uniform(0, 2 * np.pi) + _smooth(rng, t, (), (0.5, 1.5))
+        c, s = np.cos(a), np.sin(a)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    v = rng.normal(size=3)
+    v = rng.uniform(0, np.pi) * v / np.linalg.norm(v) + _smooth(rng, t, (3,), (0.5, 1.5))
+    angle = np.linalg.norm(v, axis=-1)[:, None, None]
+    n = v / np.maximum(angle[:, :, 0], 1e-12)
+    cross = np.zeros((t, 3, 3))
+    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -n[:, 2], n[:, 1], -n[:, 0]
+    cross = cross - cross.transpose(0, 2, 1)
+    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * (cross @ cross)
+
+
+def _shuffled(rng, x: np.ndarray, adjacency: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    order = rng.permutation(x.shape[1])
+    return x[:, order], adjacency[np.ix_(order, order)].astype(np.uint8)
+
+
+def _check_dim(dim: int) -> None:
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3; got {dim}")
+
+
+def iid_noise_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0):
+    """K keypoints drawn uniformly in the box anew in every frame: no structure at all."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, size=(t, k, dim)), np.zeros((k, k), np.uint8)
+
+
+def random_walks_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0, step=0.03):
+    """K independent Gaussian random walks (`step` the std of one frame's step per axis)."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-1, 1, size=(1, k, dim))
+    steps = rng.normal(0.0, step, size=(t, k, dim))
+    steps[0] = 0.0
+    return start + np.cumsum(steps, axis=0), np.zeros((k, k), np.uint8)
+
+
+def smooth_paths_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0):
+    """K keypoints on independent smooth paths (three sines per axis, 0.5-3 cycles)."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-1, 1, size=(1, k, dim))
+    return start + _smooth(rng, t, (k, dim)), np.zeros((k, k), np.uint8)
+
+
+def still_points_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0, jitter=0.01):
+    """K points standing still, each frame jittered by Gaussian noise of std `jitter` times the
+    box side (1 %: what a tracker adds to a still scene)."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-1, 1, size=(1, k, dim))
+    return start + rng.normal(0.0, 2.0 * jitter, size=(t, k, dim)), np.zeros((k, k), np.uint8)
+
+
+def _rigid_bodies(rng, sizes: list[int], t: int, dim: int, reach=(0.2, 0.5)):
+    """Bodies of `sizes` keypoints, each moving rigidly on its own (a smooth path and a smooth
+    turn): keypoints [T, sum(sizes), dim] and adjacency with every pair of one body linked."""
+    parts, k = [], sum(sizes)
+    adjacency = np.zeros((k, k), np.uint8)
+    first = 0
+    for n in sizes:
+        if n == 2:  # a bar: its two ends
+            length = rng.uniform(*reach)
+            shape = np.zeros((2, dim))
+            shape[:, 0] = (-0.5 * length, 0.5 * length)
+        else:  # points within `reach` of the body's centre, never closer than 0.1 to another
+            while True:
+                d = rng.normal(size=(n, dim))
+                shape = d / np.linalg.norm(d, axis=1, keepdims=True) * rng.uniform(*reach, (n, 1))
+                gaps = np.linalg.norm(shape[:, None] - shape[None], axis=-1)
+                if n < 2 or gaps[np.triu_indices(n, 1)].min() > 0.1:
+                    break
+        centre = rng.uniform(-1, 1, size=dim) + _smooth(rng, t, (dim,))
+        parts.append(centre[:, None] + np.einsum("tab,nb->tna", _rotations(rng, t, dim), shape))
+        block = slice(first, first + n)
+        adjacency[block, block] = 1
+        first += n
+    np.fill_diagonal(adjacency, 0)
+    return np.concatenate(parts, axis=1), adjacency
+
+
+def rigid_bars_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0):
+    """K // 2 rigid bars (two keypoints 0.2-0.5 apart, one link each) moving independently,
+    each on a smooth path, turning smoothly; an odd K adds one single keypoint."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    x, a = _rigid_bodies(rng, [2] * (k // 2) + [1] * (k % 2), t, dim)
+    return _shuffled(rng, x, a)
+
+
+def rigid_bodies_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0, sizes=(2, 3)):
+    """Independent small rigid bodies of `sizes` keypoints (drawn in turn; the last one
+    shortened to fit K, so a single keypoint may be left), each moving on its own. A body is
+    one part: every pair of its keypoints counts as linked."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    body_sizes, left = [], k
+    while left > 0:
+        n = min(int(rng.choice(sizes)), left)
+        body_sizes.append(n)
+        left -= n
+    x, a = _rigid_bodies(rng, body_sizes, t, dim)
+    return _shuffled(rng, x, a)
+
+
+def single_keypoints_scene(k: int = 6, t: int = 200, dim: int = 2, seed: int = 0):
+    """K keypoints that each move as one joint of an arm (`synthetic_episodes`' chains of 3-5
+    links) of their own, the rest of every arm unseen: arm-like motion with no structure."""
+    _check_dim(dim)
+    rng = np.random.default_rng(seed)
+    points = []
+    for _ in range(k):
+        joints, _, _ = _arm(rng, int(rng.integers(3, 6)), False, t, False, dim)
+        points.append(joints[:, rng.integers(1, joints.shape[1])])
+    return np.stack(points, axis=1), np.zeros((k, k), np.uint8)
+
+
+#: the scene makers by name: no structure first, then independent rigid movers
+STRUCTURELESS_SCENES = {
+    "iid_noise": iid_noise_scene,
+    "random_walks": random_walks_scene,
+    "smooth_paths": smooth_paths_scene,
+    "still_points": still_points_scene,
+    "single_keypoints": single_keypoints_scene,
+    "rigid_bars": rigid_bars_scene,
+    "rigid_bodies": rigid_bodies_scene,
+}
+
+
+def structureless_scenes(
+    kind: str, n: int = 20, k: int = 6, t: int = 200, dim: int = 2, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """`n` scenes of one kind of `STRUCTURELESS_SCENES`, scene i from seed [seed, i]:
+    (keypoints [n, T, K, dim], adjacency [n, K, K])."""
+    if kind not in STRUCTURELESS_SCENES:
+        raise ValueError(f"unknown scene kind '{kind}' (known: {', '.join(STRUCTURELESS_SCENES)})")
+    make = STRUCTURELESS_SCENES[kind]
+    scenes = [make(k=k, t=t, dim=dim, seed=[seed, i]) for i in range(n)]
+    return np.stack([s[0] for s in scenes]), np.stack([s[1] for s in scenes])
