@@ -175,3 +175,51 @@ def miss_rate_by_length(
             }
         )
     return out
+
+
+def reliability_bins(probs, labels, bins: int = 10) -> list[dict]:
+    """Equal-width probability bins over [0, 1] (the last one closed at 1): per bin lo, hi,
+    count, mean_prob (the mean predicted probability) and frac_pos (the share of positives);
+    mean_prob and frac_pos are None for an empty bin. probs and labels: any shape, flattened
+    together (e.g. the upper-triangle pairs of every episode)."""
+    p = np.asarray(probs, np.float64).ravel()
+    y = np.asarray(labels, np.float64).ravel()
+    if p.shape != y.shape:
+        raise ValueError(f"{p.size} probabilities for {y.size} labels")
+    if bins < 1:
+        raise ValueError(f"bins must be at least 1; got {bins}")
+    if p.size and (np.nanmin(p) < 0 or np.nanmax(p) > 1 or np.isnan(p).any()):
+        raise ValueError("probabilities must lie in [0, 1]")
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    which = np.clip(np.floor(p * bins).astype(np.int64), 0, bins - 1)
+    out = []
+    for b in range(bins):
+        sel = which == b
+        n = int(sel.sum())
+        out.append(
+            {
+                "lo": float(edges[b]),
+                "hi": float(edges[b + 1]),
+                "count": n,
+                "mean_prob": float(p[sel].mean()) if n else None,
+                "frac_pos": float(y[sel].mean()) if n else None,
+            }
+        )
+    return out
+
+
+def expected_calibration_error(probs, labels, bins: int = 10, return_bins: bool = False):
+    """ECE = sum over equal-width bins of (count / total) * |mean_prob - frac_pos|
+    (`reliability_bins`); 0.0 for no pairs. With return_bins, (ece, bins)."""
+    table = reliability_bins(probs, labels, bins)
+    total = sum(b["count"] for b in table)
+    ece = 0.0
+    if total:
+        ece = float(
+            sum(
+                b["count"] / total * abs(b["mean_prob"] - b["frac_pos"])
+                for b in table
+                if b["count"]
+            )
+        )
+    return (ece, table) if return_bins else ece
