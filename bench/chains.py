@@ -1,60 +1,74 @@
-"""Packaged models on the synthetic chains of tests/predict: how many pairs each gets wrong.
+"""Packaged models on the synthetic chains of the inference tests: how many pairs each gets wrong.
 
-    python bench/chains.py [MODEL_FILE ...]     # default: the shipped relational.pt
+    python -m bench.chains [MODEL_FILE ...]     # default: the shipped relational.pt
 
-The chains are those of the test suite, `structure_learning.data.synthetic.planar_chain` (numpy forward kinematics, joints
-turning by tens of degrees, a drifting base): 20 single chains (3 and 5 links, seeds 0-9) and
-10 scenes of two chains side by side (a 3-link chain at the origin, a 4-link one 6 units away,
-seeds s and s + 20), none of them from the generator the models were trained on. Prints, per
-file, the single chains it gets wrong (n_links, seed, wrong pairs) and the wrong pairs over the
-two-chain scenes; the last line `wrong_pairs=` is the total of the first file. This is how the
-shipped seed was chosen among the seeds of its recipe (docs/models.md).
+The chains are `structure_learning.data.synthetic.planar_chain`, the chain the tests of
+tests/test_structure_learning/inference read (numpy forward kinematics, joints turning by tens
+of degrees, a drifting base): 20 single chains (3 and 5 links, seeds 0-9) and 10 scenes of two
+chains side by side (a 3-link chain at the origin, a 4-link one 6 units away, seeds s and
+s + 20), none of them from the generator the models were trained on. This is how the shipped
+seed was chosen among the seeds of its recipe (docs/models.md).
 
-Then, per file, the crowded scenes of `bench/scale.py` at small K (`crowded_scene`: K / 10
-chains of 10 keypoints side by side whose joints each swing by one sine, K = 10, 20, 50, 100,
-seeds 0-2): false and missed links per K. Those are the scenes where a model that reads a
-smoothly changing distance as a link (a slide, a link turning out of the image plane) takes the
-pairs across a joint. Last per file: how many of those false links join the two neighbours
-of a joint that swings through straight (its bend changes sign), where the distance across the
-joint changes as one sine of twice the joint's frequency, the same trajectories as a sliding
-link driven by one sine spanning that joint.
+Then the crowded scenes of `bench.scale` at small K (`crowded_scene`: K / 10 chains of 10
+keypoints side by side whose joints each swing by one sine, K = 10, 20, 50, 100, seeds 0-2):
+false and missed links per K. Those are the scenes where a model that reads a smoothly changing
+distance as a link (a slide, a link turning out of the image plane) takes the pairs across a
+joint; and how many of those false links join the two neighbours of a joint that swings
+through straight (its bend changes sign), where the distance across the joint changes as one
+sine of twice the joint's frequency, the same trajectories as a sliding link driven by one
+sine spanning that joint.
+
+Per file: the line `model=FILE`, the single chains it gets wrong (n_links, seed, wrong
+pairs), the wrong pairs over the two-chain scenes, the crowded scenes' false / missed links per
+K, then the figures `wrong_pairs=` (over the single chains and the two-chain scenes),
+`crowded_false=`, `crowded_missed=` and `crowded_false_through_straight=` (over every K and
+seed).
 """
 
 from __future__ import annotations
 
-import argparse
 import warnings
 
 import numpy as np
 
+from bench.common import INPUT_ERRORS, figure, parser, pooled_scores, repo_path
 from structure_learning import infer_structure
 from structure_learning.data.synthetic import chain_adjacency, crowded_scene
 from structure_learning.data.synthetic import planar_chain as chain
 from structure_learning.inference.packaged import pretrained_files
+from structure_learning.inference.predictor import load_predictor
+
+CROWDED_KS = (10, 20, 50, 100)
+CROWDED_SEEDS = 3
 
 
-def wrong_pairs(file: str) -> tuple[list[tuple[int, int, int]], int]:
+def linked(x: np.ndarray, predictor) -> np.ndarray:
+    """The adjacency the predictor infers for one scene x [T, K, 2]."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a keypoint that never moves (a chain's base) warns
+        return np.asarray(infer_structure(x, predictor=predictor).adjacency)
+
+
+def wrong_pairs(predictor) -> tuple[list[tuple[int, int, int]], int]:
+    """([(n_links, seed, wrong pairs)] of the single chains it gets wrong, wrong pairs over the
+    two-chain scenes)."""
     single = []
     for n in (3, 5):
         for seed in range(10):
-            a = np.asarray(infer_structure(chain(n, seed=seed), checkpoint=file).adjacency)
-            wrong = int((a != chain_adjacency(n)).sum() // 2)
-            if wrong:
-                single.append((n, seed, wrong))
+            s = pooled_scores([linked(chain(n, seed=seed), predictor)], [chain_adjacency(n)])
+            if s["fp"] + s["fn"]:
+                single.append((n, seed, s["fp"] + s["fn"]))
     truth = np.zeros((9, 9), np.uint8)
     truth[:4, :4], truth[4:, 4:] = chain_adjacency(3), chain_adjacency(4)
     pairs = 0
     for seed in range(10):
         scene = np.concatenate([chain(3, seed=seed), chain(4, seed=seed + 20, base=(6.0, 0.0))], 1)
-        a = np.asarray(infer_structure(scene, checkpoint=file).adjacency)
-        pairs += int((a != truth).sum() // 2)
+        s = pooled_scores([linked(scene, predictor)], [truth])
+        pairs += s["fp"] + s["fn"]
     return single, pairs
 
 
-CROWDED_KS = (10, 20, 50, 100)
-
-
-def crowded(file: str, seeds: int = 3) -> list[tuple[int, int, int, int]]:
+def crowded(predictor, seeds: int = CROWDED_SEEDS) -> list[tuple[int, int, int, int]]:
     """(K, false links, missed links, false links across a straightening joint) over `seeds`
     crowded scenes of each K."""
     out = []
@@ -63,12 +77,10 @@ def crowded(file: str, seeds: int = 3) -> list[tuple[int, int, int, int]]:
         upper = np.triu(np.ones((k, k), bool), 1)
         for seed in range(seeds):
             x, truth = crowded_scene(k, 200, seed=seed)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # each chain's base keypoint never moves
-                pred = np.asarray(infer_structure(x, checkpoint=file).adjacency) > 0
+            pred = linked(x, predictor) > 0
+            s = pooled_scores([pred], [truth])
+            false, missed = false + s["fp"], missed + s["fn"]
             wrong = pred & ~(truth > 0) & upper
-            false += int(wrong.sum())
-            missed += int((~pred & (truth > 0) & upper).sum())
             straight += sum(through_straight(x, truth, i, j) for i, j in np.argwhere(wrong))
         out.append((k, false, missed, straight))
     return out
@@ -87,26 +99,29 @@ def through_straight(x: np.ndarray, truth: np.ndarray, i: int, j: int) -> bool:
     return False
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("files", nargs="*", help="packaged model files (.pt)")
-    args = parser.parse_args()
+def main(argv: list[str] | None = None) -> int:
+    ap = parser("bench.chains", __doc__)
+    ap.add_argument("files", nargs="*", help="packaged model files (.pt)")
+    args = ap.parse_args(argv)
     files = args.files or [str(pretrained_files()["relational"])]
-    totals = []
-    for file in files:
-        single, pairs = wrong_pairs(file)
-        print(f"{file}: single chains wrong {single or 'none'}; two-chain scenes: {pairs} pairs")
-        found = crowded(file)
+    try:
+        predictors = [load_predictor(checkpoint=f) for f in files]
+    except INPUT_ERRORS as err:
+        return ap.fail(str(err))
+    for file, predictor in zip(files, predictors):
+        figure("model", repo_path(file))
+        single, pairs = wrong_pairs(predictor)
+        print(f"single chains wrong (n_links, seed, pairs): {single or 'none'}")
+        print(f"two-chain scenes: {pairs} wrong pairs")
+        found = crowded(predictor)
         rows = ", ".join(f"K={k} {f} / {m}" for k, f, m, _ in found)
-        print(f"{file}: crowded scenes, false / missed links over 3 seeds: {rows}")
-        across = sum(a for *_, a in found)
-        print(
-            f"{file}: crowded scenes, false links across a joint swinging through straight: "
-            f"{across} of {sum(f for _, f, _, _ in found)}"
-        )
-        totals.append(sum(w for _, _, w in single) + pairs)
-    print(f"wrong_pairs={totals[0]}")
+        print(f"crowded scenes, false / missed links over {CROWDED_SEEDS} seeds: {rows}")
+        figure("wrong_pairs", sum(w for _, _, w in single) + pairs)
+        figure("crowded_false", sum(f for _, f, _, _ in found))
+        figure("crowded_missed", sum(m for _, _, m, _ in found))
+        figure("crowded_false_through_straight", sum(a for *_, a in found))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,6 +1,6 @@
 """The default model on camera views of planar scenes: with and without its view rectification.
 
-    python bench/views.py [--data data/fixed.h5] [--split unseen] [--episodes 200]
+    python -m bench.views [--data data/fixed.h5] [--split unseen] [--episodes 200]
                           [--tilts 0 15 30 45 60] [--perspective 0 0.3] [--noise 0 0.01]
                           [--checkpoint FILE.pt] [--threads 1] [--figure PATH.png]
 
@@ -11,51 +11,36 @@ on the image positions (sigma a fraction of the episode's mean link length). The
 run twice side by side, the packaged model as it is with `view=rectify` (each scene mapped back
 onto its plane first, structure_learning/views.py) and with `view=plane` (the positions taken as
 the plane of motion, the model before the rectification existed). Prints pooled F1 per (noise,
-perspective, tilt) for both, and the CPU time per scene (one torch thread, batches of the
-predictor). Last lines: `f1_rectify_min=` (the lowest F1 of the rectified model over the
-settings), `f1_plane_min=`, `time_ratio=` (rectify / plane, CPU time over all settings).
+perspective, tilt) for both and the CPU ms per scene (one torch thread, batches of the
+predictor), then the figures `f1_rectify_min=` (the lowest F1 of the rectified model over the
+settings), `f1_plane_min=` and `time_ratio=` (rectify / plane, CPU time over all settings).
 With `--figure`, also F1 against tilt: one line per (noise, perspective), solid with the
 rectification, dashed without.
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from arms import camera
+from bench.common import (
+    CLOCKS,
+    INPUT_ERRORS,
+    ROOT,
+    figure,
+    parser,
+    pooled_scores,
+    read_test_part,
+    repo_path,
+)
+from structure_learning.data import transforms
+from structure_learning.inference.predictor import load_predictor
 
-from arms import camera  # noqa: E402
-from arms.schema import read_episodes  # noqa: E402
-from structure_learning.data import transforms  # noqa: E402
-from structure_learning.inference.predictor import load_predictor  # noqa: E402
-
-sys.path.insert(0, str(ROOT / "bench"))
-from files import pooled  # noqa: E402
-
-
-def scenes(path: Path, split: str, n: int):
-    ep = read_episodes(path)
-    idx = ep.split(split, "test")[:n]
-    out = []
-    for e in idx:
-        k = int(ep["n_keypoints"][e])
-        links = ep["links"][e]
-        out.append(
-            (
-                np.asarray(ep["keypoints"][e][:, :k], dtype=np.float64),
-                np.asarray(ep["adjacency"][e][:k, :k]),
-                links[(links >= 0).all(1)],
-            )
-        )
-    return out
+CLOCK = CLOCKS["cpu"]
 
 
 def viewed(x: np.ndarray, links: np.ndarray, tilt: float, perspective: float, noise: float, rng):
@@ -70,8 +55,8 @@ def viewed(x: np.ndarray, links: np.ndarray, tilt: float, perspective: float, no
     return image
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = parser("bench.views", __doc__)
     ap.add_argument("--data", default=str(ROOT / "data" / "fixed.h5"))
     ap.add_argument("--split", default="unseen")
     ap.add_argument("--episodes", type=int, default=200)
@@ -84,22 +69,23 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--figure", default=None, help="write F1 against tilt to this PNG")
     args = ap.parse_args(argv)
+    if args.episodes < 1 or args.threads < 1 or min(args.noise) < 0:
+        ap.error("--episodes and --threads take 1 or more, --noise 0 or more")
     if not Path(args.data).is_file():
-        print(f"bench/views.py: {args.data} does not exist (make dataset); skipped")
-        return 0
+        return ap.fail(f"{args.data}: no such dataset file")
     torch.set_num_threads(args.threads)
-    rectify = load_predictor(checkpoint=args.checkpoint)
-    if getattr(rectify.network, "config", None) is None or not hasattr(
-        rectify.network.config, "view"
-    ):
-        print("bench/views.py: the model has no view option (not relational); skipped")
-        return 0
+    try:
+        rectify = load_predictor(checkpoint=args.checkpoint)
+        data = read_test_part(args.data, args.split, args.episodes)
+    except INPUT_ERRORS as err:
+        return ap.fail(str(err))
+    if not hasattr(getattr(rectify.network, "config", None), "view"):
+        return ap.fail(f"{repo_path(rectify.checkpoint)}: not a relational model (no view option)")
     rectify.network.config.view = "rectify"
     plane = copy.copy(rectify)
     plane.network = copy.deepcopy(rectify.network)
     plane.network.config.view = "plane"
-    data = scenes(Path(args.data), args.split, args.episodes)
-    truths = [a for _, a, _ in data]
+    truths = [s.adjacency for s in data]
     print(f"{args.data} split {args.split}: {len(data)} test episodes; F1 (rectify / plane)")
     print(f"{'noise':>6} {'persp':>6} {'tilt':>5} {'rectify':>8} {'plane':>8}")
     lows = {"rectify": 1.0, "plane": 1.0}
@@ -109,13 +95,13 @@ def main(argv=None) -> int:
         for pers in args.perspective:
             for tilt in args.tilts:
                 rng = np.random.default_rng([int(tilt * 10), int(pers * 100), int(noise * 1e4)])
-                images = [viewed(x, links, tilt, pers, noise, rng) for x, _, links in data]
+                images = [viewed(s.keypoints, s.links, tilt, pers, noise, rng) for s in data]
                 row = {}
                 for name, pred in (("rectify", rectify), ("plane", plane)):
-                    t0 = time.process_time()
+                    t0 = CLOCK()
                     probs = pred.probabilities(images)
-                    cpu[name] += time.process_time() - t0
-                    row[name] = pooled(probs, truths)["f1"]
+                    cpu[name] += CLOCK() - t0
+                    row[name] = pooled_scores(probs, truths)["f1"]
                     lows[name] = min(lows[name], row[name])
                 rows.append((noise, pers, tilt, row["rectify"], row["plane"]))
                 print(
@@ -126,16 +112,16 @@ def main(argv=None) -> int:
         f"CPU ms per scene: rectify {1000 * cpu['rectify'] / n:.1f}, "
         f"plane {1000 * cpu['plane'] / n:.1f}"
     )
-    print(f"f1_rectify_min={lows['rectify']:.4f}")
-    print(f"f1_plane_min={lows['plane']:.4f}")
-    print(f"time_ratio={cpu['rectify'] / max(cpu['plane'], 1e-9):.2f}")
+    figure("f1_rectify_min", lows["rectify"], ".4f")
+    figure("f1_plane_min", lows["plane"], ".4f")
+    figure("time_ratio", cpu["rectify"] / max(cpu["plane"], 1e-9), ".2f")
     if args.figure:
-        figure(rows, Path(args.figure), f"{Path(args.data).name}, {len(data)} test scenes")
-        print(f"figure: {args.figure}")
+        tilt_figure(rows, Path(args.figure), f"{Path(args.data).name}, {len(data)} test scenes")
+        figure("figure_file", args.figure)
     return 0
 
 
-def figure(rows, path: Path, title: str) -> None:
+def tilt_figure(rows, path: Path, title: str) -> None:
     """F1 against tilt, one colour per (noise, perspective); solid: the model with its view
     rectification, dashed: the same weights reading the image as the plane of motion."""
     import matplotlib
@@ -164,4 +150,4 @@ def figure(rows, path: Path, title: str) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

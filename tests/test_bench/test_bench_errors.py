@@ -1,24 +1,16 @@
-"""bench/errors.py: which false links move as a link does (rigid, slide-like), and the F1 of
-calling all of them linked."""
+"""bench.diagnostics.errors and the false-link kinds of bench.common: which false links move
+as a link does (rigid, slide-like), and the F1 of calling all of them linked."""
 
 from __future__ import annotations
-
-import importlib.util
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
+from bench import common
+from bench.diagnostics import errors
+
 T = 120
-
-
-def _bench():
-    spec = importlib.util.spec_from_file_location("errors", ROOT / "bench" / "errors.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _turns(angle: np.ndarray) -> np.ndarray:
@@ -54,9 +46,8 @@ def _scene():
 
 
 def test_a_pair_whose_distance_changes_by_one_slide_alone_is_slide_like():
-    errors = _bench()
     x, truth = _scene()
-    kinds = errors.pair_kinds(truth, x)
+    kinds = common.pair_kinds(truth, x)
     assert kinds[0, 2] == "rigid"  # u and the finger: rigid on A, not joined by the skeleton
     assert kinds[0, 3] == kinds[3, 0] == "slide-like"  # u-w: only the slide changes it
     assert kinds[2, 3] == "slide-like"  # the finger and w: the same, through v
@@ -69,11 +60,10 @@ def test_a_pair_whose_distance_changes_by_one_slide_alone_is_slide_like():
     turn = _turns(psi)
     x2 = x.copy()
     x2[:, 3] = x[:, 1] + np.einsum("tij,tj->ti", turn, x[:, 3] - x[:, 1])
-    assert errors.pair_kinds(truth, x2)[0, 3] == ""
+    assert common.pair_kinds(truth, x2)[0, 3] == ""
 
 
 def test_the_run_summary_counts_false_links_by_kind_and_the_distance_f1(tmp_path, capsys):
-    errors = _bench()
     x, truth = _scene()
     linked = truth.copy()
     for a, b in [(0, 2), (0, 3), (1, 4)]:  # one rigid, one slide-like, one other false link
@@ -95,32 +85,35 @@ def test_the_run_summary_counts_false_links_by_kind_and_the_distance_f1(tmp_path
     assert e["distance_f1"] == pytest.approx(2 * 5 / (2 * 5 + 3))
     assert errors.main([str(run)]) == 0
     out = capsys.readouterr().out
-    assert "false 3 (rigid 1, slide-like 1), missed 1" in out
-    assert "F1 76.92 calling those linked" in out
+    lines = out.splitlines()
+    assert lines[0] == f"run={run}"
+    for line in ["false=3", "false_rigid=1", "false_slide_like=1", "missed=1"]:
+        assert line in lines
+    assert "false_links_apart_2=3" in lines and "distance_f1=76.92" in lines
+    assert all("=" in line for line in lines)
     # --spread: the distance's coefficient of variation of links, other false and rejected pairs
-    cv = errors.distance_cv(x)
+    cv = common.distance_cv(x)
     spread = e["distance_cv"]
     assert sorted(spread["other false links"]) == [pytest.approx(cv[1, 4])]  # v-c, across a hinge
     assert len(spread["links"]) == 5 and min(spread["links"]) < 1e-6  # rigid links keep theirs
     assert len(spread["other rejected"]) == 15 - 5 - 3 - 1  # pairs, links, kinds, v-c
     assert errors.main([str(run), "--spread"]) == 0
-    assert "other false links (1) " in capsys.readouterr().out
+    assert "cv_other_false_n=1" in capsys.readouterr().out.splitlines()
     assert errors.main([str(tmp_path / "nothing")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
 
 
 def test_the_kinds_do_not_depend_on_the_frame_of_3d_keypoints():
-    errors = _bench()
     x, truth = _scene()
     lifted = np.concatenate([x, np.zeros_like(x[..., :1])], -1)  # the plane z = 0 in 3-D
     c, s = np.cos(1.0), np.sin(1.0)
     turn = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])  # tilt it about x
-    kinds = errors.pair_kinds(truth, lifted @ turn.T)
-    assert (kinds == errors.pair_kinds(truth, x)).all()
+    kinds = common.pair_kinds(truth, lifted @ turn.T)
+    assert (kinds == common.pair_kinds(truth, x)).all()
     assert kinds[0, 3] == "slide-like" and kinds[0, 2] == "rigid"
 
 
 def test_family_counts_only_that_familys_episodes(tmp_path, capsys):
-    errors = _bench()
     x, truth = _scene()
     wrong = truth.copy()
     wrong[0, 2] = wrong[2, 0] = True  # one false link, in the second episode only
