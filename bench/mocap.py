@@ -20,7 +20,7 @@ BVH tree restricted to the kept joints: each kept joint linked to its nearest ke
 
 The positions are resampled to `--fps` (linear, from Frame Time) and cut into `--clips` clips
 of `--frames` frames spread evenly over the file (one shorter clip where the file is shorter).
-Every clip is scored in five views, clean and with tracker noise (Gaussian, sigma `--noise`
+Every clip is scored in four views, clean and with tracker noise (Gaussian, sigma `--noise`
 times the mean link length in that view's image):
 
 - `3d`: the world positions as they are;
