@@ -116,9 +116,37 @@ lint: install ## ruff check and format check
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 
-bench: install ## benchmark scripts (bench/scale.py: crowded scenes, K to 2000); each prints ratios side by side
-	@ls bench/*.py >/dev/null 2>&1 || { echo "make bench: no benchmarks yet (issues 3, 4, 6)"; exit 0; }
-	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+bench: install ## the benchmarks with the arguments of the docs' figures, each output into reports/bench/ (long; not in test)
+	@# speed (side by side in one run), then the shipped model's evaluations; the dataset files
+	@# each needs come from `make dataset` or the commands in docs/results.md, and a run whose
+	@# files are absent is skipped with a note. bench/mocap.py needs BVH files and the
+	@# diagnostics (python -m bench.diagnostics.NAME --help) inputs of one's own: run by hand
+	@set -o pipefail; out=reports/bench; mkdir -p $$out; \
+	run() { name=$$1; shift; echo "== python -m bench.$$*"; \
+	  $(PY) -m bench."$$@" | tee $$out/$$name.txt || exit 1; echo "-> $$out/$$name.txt"; }; \
+	have() { for f in "$$@"; do [ -f "$$f" ] && printf '%s ' "$$f"; done; true; }; \
+	run generator generator; \
+	run train train; \
+	run predict predict; \
+	run relational relational --repeats 5; \
+	run scale scale; \
+	run chains chains; \
+	run synthetic synthetic --scenes 60; \
+	files=$$(have data/fixed.h5 data/dynamic.h5 data/stiff.h5 data/fixed_tilted.h5 \
+	  data/fixed_tilted_s1.h5 data/fixed_tilted_s2.h5 data/dynamic_tilted.h5 \
+	  data/dynamic_waves_free.h5 data/spatial_fixed.h5 data/spatial_dynamic.h5 \
+	  data/spatial_dynamic_waves.h5 data/spatial_fixed_tilted.h5 \
+	  data/spatial_fixed_tilted_s3.h5 data/spatial_dynamic_tilted.h5); \
+	if [ -n "$$files" ]; then run files files $$files --noise 0 0.01 0.03 --episodes 125; \
+	else echo "== bench.files skipped: none of its data/*.h5 files (make dataset)"; fi; \
+	for d in fixed dynamic spatial_fixed; do \
+	  if [ -f data/$$d.h5 ]; then run views_$$d views --data data/$$d.h5 --episodes 125 \
+	    --noise 0 0.01 0.03 --figure $$out/views_$$d.png; \
+	  else echo "== bench.views on data/$$d.h5 skipped: no such file"; fi; \
+	done; \
+	run calibration calibration --figure $$out/reliability_relational.png; \
+	run structureless structureless; \
+	echo "make bench: every output above is in $$out/"
 
 clean: ## remove the venv, caches, generated data and run outputs
 	rm -rf $(VENV) data outputs multirun reports lightning_logs .pytest_cache .ruff_cache
