@@ -3,12 +3,12 @@ as a link does (rigid, slide-like), and the F1 of calling all of them linked."""
 
 from __future__ import annotations
 
-import h5py
 import numpy as np
 import pytest
 
 from bench import common
 from bench.diagnostics import errors
+from structure_learning.training.runs import write_predictions
 
 T = 120
 
@@ -71,12 +71,13 @@ def test_the_run_summary_counts_false_links_by_kind_and_the_distance_f1(tmp_path
     linked[3, 4] = linked[4, 3] = False  # one missed link
     run = tmp_path / "run"
     run.mkdir()
-    with h5py.File(run / "predictions.h5", "w") as f:
-        f["probs"] = linked[None].astype(np.float32)
-        f["adjacency"] = truth[None].astype(np.uint8)
-        f["n_keypoints"] = np.array([6])
-        f["keypoints"] = x[None].astype(np.float32)
-        f.attrs["threshold"] = 0.5
+    arrays = {
+        "probs": linked[None].astype(np.float32),
+        "adjacency": truth[None].astype(np.uint8),
+        "n_keypoints": np.array([6]),
+        "keypoints": x[None].astype(np.float32),
+    }
+    write_predictions(run / "predictions.h5", arrays, {"threshold": 0.5})
     e = errors.errors(run)
     assert (e["tp"], e["fp"], e["fn"]) == (4, 3, 1)
     assert (e["rigid_fp"], e["slide_like_fp"]) == (1, 1)
@@ -119,13 +120,14 @@ def test_family_counts_only_that_familys_episodes(tmp_path, capsys):
     wrong[0, 2] = wrong[2, 0] = True  # one false link, in the second episode only
     run = tmp_path / "run"
     run.mkdir()
-    with h5py.File(run / "predictions.h5", "w") as f:
-        f["probs"] = np.stack([truth, wrong]).astype(np.float32)
-        f["adjacency"] = np.stack([truth, truth]).astype(np.uint8)
-        f["n_keypoints"] = np.array([6, 6])
-        f["keypoints"] = np.stack([x, x]).astype(np.float32)
-        f["structure"] = np.array([b"chain3", b"parallel3"])
-        f.attrs["threshold"] = 0.5
+    arrays = {
+        "probs": np.stack([truth, wrong]).astype(np.float32),
+        "adjacency": np.stack([truth, truth]).astype(np.uint8),
+        "n_keypoints": np.array([6, 6]),
+        "keypoints": np.stack([x, x]).astype(np.float32),
+        "structure": np.array(["chain3", "parallel3"]),
+    }
+    write_predictions(run / "predictions.h5", arrays, {"threshold": 0.5})
     assert errors.errors(run)["fp"] == 1
     assert errors.errors(run, family="chain3")["fp"] == 0
     one = errors.errors(run, family="parallel3")
