@@ -1,10 +1,15 @@
 # python train.py model=<name> data=<seen|unseen|multi> kinematics=<fixed|dynamic> seed=<int>
 defaults:
   - _self_
+  # the per-keypoint input signals: structure_learning.features.FeatureConfig, their one
+  # definition (structure_learning/training/configs.py); a model reads them its own way
+  # through model.features (e.g. the transformer's log PSD)
+  - features: default
   - data: unseen
   - kinematics: fixed
-  - model: transformer
+  # before the model: a model's config names its trainer profile (`override /trainer`)
   - trainer: default
+  - model: transformer
   - callbacks: default
   - logger: csv
   - paths: default
@@ -49,7 +54,9 @@ augment:
   similarity: false
   remove: 0.0       # each keypoint taken out of the scene with this probability (>= 3 stay)
   merge: 0.0        # probability that the next scene of the batch is set down beside one
-                    # (the transformer too: moved beside it in its x-y features)
+  # turned and mirrored copies of every training episode, made once at load time (the feature
+  # models too); a model's config sets its own (conf/model/*.yaml)
+  copies: 0
   # a fresh camera view per training episode and batch (keys as corrupt.camera), before the
   # noise: the model trains on images [.., 2]; val and test stay as corrupt leaves them
   camera:
@@ -58,28 +65,6 @@ augment:
     azimuth: [0, 360]
     perspective: [0, 0]
     roll: [0, 360]
-
-# per-keypoint input signals (structure_learning.features.FeatureConfig; its dataclass defaults
-# are the first, literal reading: per-signal scaling to [0, 1], stride 4)
-features:
-  nperseg: 58        # Welch segment length: 58 -> 30 frequency bins
-  noverlap: null     # half a segment
-  fs: 1.0
-  jerk_order: 1      # numpy.gradient applied once, as in the thesis
-  log_psd: false
-  # the LSTMs read every stride-th frame of xy and jerk (T = 200 -> 25 steps); jerk and PSD
-  # are computed from every frame first. Cheaper, and the LSTMs learn sooner (docs/results.md,
-  # "Reproducing the thesis"); features.stride=1 gives the thesis' full-rate input
-  stride: 8
-  # dataset: one min-max range of each signal over all training keypoints, frames and both
-  # coordinates (fitted on the training part, kept in fitted_ranges and in checkpoints), so a
-  # pair's distance keeps its metric scale: a link is as long in a 5-link arm as in a 3-link
-  # one. episode: one range per episode (keeps the geometry, not the scale). signal: each
-  # keypoint coordinate on its own (bends every link: the pair models learnt next to nothing)
-  scaling: dataset   # dataset | episode | signal | none
-  range: [-1.0, 1.0] # (min, max) of the scaled signals, thesis eq. 3.2: centred on zero
-  fitted_ranges: null  # scaling=dataset: {xy, jerk, psd: [min, max]}; null: fit on train
-  cache: memory      # memory | file (an .npz next to the dataset) | none
 
 loader:
   num_workers: 0
@@ -97,7 +82,7 @@ hydra:
       == Configuration groups ==
       Compose your configuration from those groups (group=option)
 
-      ${help_groups:data,kinematics,model,trainer,callbacks,logger,paths,experiment}
+      ${help_groups:features,data,kinematics,trainer,model,callbacks,logger,paths,experiment}
 
       == Config ==
       Override anything in the config (foo.bar=value)

@@ -45,10 +45,10 @@ class FeatureConfig:
     fs: float = 1.0  # sampling rate (frames per unit time); scales the frequency axis only
     jerk_order: int = 1  # times numpy.gradient is applied (the thesis applies it once)
     log_psd: bool = False  # log10 of the PSD before scaling
-    stride: int = 4  # keep every stride-th frame of xy and jerk (the PSD uses every frame)
-    scaling: str = "signal"  # signal | episode | dataset | none
+    stride: int = 8  # keep every stride-th frame of xy and jerk (the PSD uses every frame)
+    scaling: str = "dataset"  # signal | episode | dataset | none
     # (min, max) of the scaled signals (thesis eq. 3.2); (-1, 1) centres them on zero
-    range: tuple[float, float] = (0.0, 1.0)
+    range: tuple[float, float] = (-1.0, 1.0)
     # scaling=dataset: {"xy", "jerk", "psd": [min, max]} fitted on the training episodes
     fitted_ranges: dict | None = None
     cache: str = "memory"  # memory | file | none

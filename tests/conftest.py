@@ -5,6 +5,7 @@ import time
 
 import pytest
 
+import structure_learning.training  # noqa: F401  (the structured configs every compose reads)
 from arms.gl import choose_backend
 
 choose_backend()  # MuJoCo reads MUJOCO_GL once, at its first import (arms/gl.py)

@@ -10,11 +10,6 @@ defaults:
   - override /data: multi
   - override /model: transformer
 
-# The transformer's recipe as elsewhere. (Until session 10 two-arm scenes started the head at
-# scale 5: from 10 they sat at the all-linked start for 30 epochs. The embedding norm ended that
-# start, and from 10 seed 0 scores 80.43 / 79.50 against 79.45 / 78.58 from 5; docs/results.md,
-# "The transformer's start")
-
 hydra:
   sweeper:
     params:

@@ -1,21 +1,23 @@
-# thesis 4.2.1.2: time branch (x-y, jerk) + frequency branch (Welch PSD) -> dense -> link logit
-name: lstm_freq_jerk
-net:
-  hidden: 32
-  layers: 1
-  dense: 32
-  dense_layers: 2
-  dropout: 0.0
-batch_size: 256
-eval_batch_size: 1024
-# turned and mirrored copies of every training episode (a new draw of the training part each
-# epoch, an epoch as long as before): docs/results.md, "Reproducing the thesis"
-copies: 3
-group_by_episode: false
-lr: 3.0e-3
-weight_decay: 1.0e-4
-scheduler: cosine
-warmup_epochs: 0
-pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
-threshold: 0.5
-output_bias: prior     # initial bias of the link logit: null, a number, or prior (log-odds of the training share of links)
+# @package _global_
+# thesis 4.2.1.2: time branch (x-y, jerk) + frequency branch (Welch PSD) -> dense -> link logit.
+# The network's settings are LSTMFreqJerkConfig (structure_learning/models/lstm_freq_jerk.py).
+defaults:
+  - /model/net@model.net: lstm_freq_jerk
+  # 100 epochs: in 100-epoch runs the validation F1 of the LSTM models peaks past epoch 60
+  - override /trainer: long
+  - _self_
+
+model:
+  name: lstm_freq_jerk
+  batch_size: 256
+  eval_batch_size: 1024
+  group_by_episode: false
+  lr: 3.0e-3
+  weight_decay: 1.0e-4
+  scheduler: cosine
+  warmup_epochs: 0
+  pos_weight: null       # BCE weight of the link-present class: null, a number, or auto (neg/pos of train)
+  threshold: 0.5
+  output_bias: prior     # initial bias of the link logit: null, a number, or prior (log-odds of the training share of links)
+augment:
+  copies: 3              # turned and mirrored copies of every training episode

@@ -1,8 +1,7 @@
 """`augment`: fresh corruption of every training batch, in torch, for the models that read raw
 keypoints (relational): noise, missing keypoints, a similarity, removed keypoints, merged
 scenes and a camera's view, drawn from the DataModule's own generator. The transformer, which
-reads features, takes removed keypoints (through its mask) and merged scenes
-(`merge_feature_scenes`). The options share their meaning and scale with `corrupt`
+reads features, takes removed keypoints (through its mask). The options share their meaning and scale with `corrupt`
 (structure_learning/data/corruption.py), applied once, in numpy.
 """
 
@@ -35,16 +34,12 @@ class Augment:
     # whose inputs are computed once, can use them too; corruption.turned_copies); not part of
     # `active`
     copies: int = 0
-    # each of those copies also plays backwards with probability 1/2 (corruption.turned_copies)
-    reverse: bool = False
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
         check_ranges(self, "augment", at_least_zero=("noise",))
         if isinstance(self.copies, bool) or int(self.copies) != self.copies or self.copies < 0:
             raise ValueError(f"augment.copies must be a whole number >= 0, got {self.copies}")
-        if self.reverse and not self.copies:
-            raise ValueError("model.reverse plays the turned copies backwards: set model.copies too")
         check_ranges(self, "augment", fractions=("merge",), rates=("missing", "remove"))
 
     @property
@@ -160,49 +155,17 @@ def merge_scenes(
     b, k = mask.shape
     seen = torch.isfinite(keypoints).all(-1) & mask[:, :, None]  # [B, K, T]
     centre, reach = _extent(keypoints, seen)
-    chosen, partner, rot, direction, gap = _draw_merge(b, keypoints.shape[-1], rate, generator, True)
+    chosen, partner, rot, direction, gap = _draw_merge(
+        b, keypoints.shape[-1], rate, generator, True
+    )
     other = _turn(keypoints[partner] - centre[partner][:, None, None], rot)
-    other = other + _place(centre, reach, partner, direction, gap).to(keypoints.dtype)[:, None, None]
+    other = (
+        other + _place(centre, reach, partner, direction, gap).to(keypoints.dtype)[:, None, None]
+    )
     joined = mask[partner] & chosen[:, None]
     other = torch.where(joined[:, :, None, None], other, torch.full_like(other, torch.nan))
     adj = _joined_adjacency(adjacency, partner, joined)
     return torch.cat([keypoints, other], 1), torch.cat([mask, joined], 1), adj
-
-
-def merge_feature_scenes(
-    xy: torch.Tensor,
-    jerk: torch.Tensor,
-    psd: torch.Tensor,
-    mask: torch.Tensor,
-    adjacency: torch.Tensor,
-    rate: float,
-    generator: torch.Generator,
-) -> tuple[torch.Tensor, ...]:
-    """`merge_scenes` for the models that read features (the transformer): xy, jerk [B, K, T,
-    2] (x-y scaled with one range for both coordinates), psd [B, K, F, 2], mask [B, K],
-    adjacency [B, K, K] -> (xy, jerk, psd, mask, adjacency) with 2K keypoints. With probability
-    `rate` scene b gets the keypoints of scene b + 1 (mod B) beside it, moved (not turned: a
-    turn mixes the two coordinates' PSDs) so that the discs holding the two scenes' scaled x-y
-    over the clip lie apart. A move changes only the x-y: the jerk is a derivative and the
-    Welch PSD removes each segment's mean. Unchosen scenes get K padded (zero) slots."""
-    b, k = mask.shape
-    seen = mask[:, :, None].expand(-1, -1, xy.shape[2])
-    centre, reach = _extent(xy, seen)
-    chosen, partner, _, direction, gap = _draw_merge(b, xy.shape[-1], rate, generator, False)
-    shift = _place(centre, reach, partner, direction, gap) - centre[partner]  # [B, 2]
-    joined = mask[partner] & chosen[:, None]
-    keep = joined[:, :, None, None]
-    other_xy = torch.where(keep, xy[partner] + shift.to(xy.dtype)[:, None, None], 0.0)
-    other_jerk = torch.where(keep, jerk[partner], 0.0)
-    other_psd = torch.where(keep, psd[partner], 0.0)
-    adj = _joined_adjacency(adjacency, partner, joined)
-    return (
-        torch.cat([xy, other_xy], 1),
-        torch.cat([jerk, other_jerk], 1),
-        torch.cat([psd, other_psd], 1),
-        torch.cat([mask, joined], 1),
-        adj,
-    )
 
 
 def _extent(x: torch.Tensor, seen: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from structure_learning.data.augment import augment_batch, merge_feature_scenes, merge_scenes
+from structure_learning.data.augment import augment_batch, merge_scenes
 from structure_learning.data.episodes import EpisodeTensors
 
 
@@ -58,9 +58,7 @@ class ObjectBatches(Dataset):
     """Indexed by a list of sample numbers (episodes of the part); returns a batch dict:
     xy, jerk [B, K, T, D]; psd [B, K, F, D]; mask bool [B, K]; adjacency float [B, K, K];
     episode int64 [B]; keypoints [B, K, T_raw, D], raw positions (NaN in padding; [.., 2]
-    when augment.camera views the training scenes). With `augment.merge` and merge_features,
-    the scenes are merged in xy, jerk and psd, and keypoints (which the feature models do not
-    read) are left out of the batch."""
+    when augment.camera views the training scenes)."""
 
     def __init__(
         self,
@@ -68,14 +66,12 @@ class ObjectBatches(Dataset):
         episodes: np.ndarray,
         augment=None,
         scale=None,
-        merge_features: bool = False,
     ):
         self.t = tensors
         self.episodes = torch.as_tensor(episodes, dtype=torch.int64)
         # fresh noise / missing keypoints per batch (training part only), from one generator
         self.augment = augment if augment is not None and augment.active else None
         self.scale = scale  # [N] mean link length of every episode of the file
-        self.merge_features = merge_features
         self.generator = None
         if self.augment is not None:
             self.generator = torch.Generator().manual_seed(int(self.augment.seed))
@@ -92,12 +88,7 @@ class ObjectBatches(Dataset):
             keypoints, mask = augment_batch(
                 keypoints, mask, self.scale[ep], self.augment, self.generator
             )
-            if self.augment.merge and self.merge_features:  # all but keypoints get 2K slots
-                xy, jerk, psd, mask, adjacency = merge_feature_scenes(
-                    xy, jerk, psd, mask, adjacency, self.augment.merge, self.generator
-                )
-                keypoints = None
-            elif self.augment.merge:  # keypoints, mask, adjacency get 2K slots (xy etc. do not)
+            if self.augment.merge:  # keypoints, mask, adjacency get 2K slots (xy etc. do not)
                 keypoints, mask, adjacency = merge_scenes(
                     keypoints, mask, adjacency, self.augment.merge, self.generator
                 )

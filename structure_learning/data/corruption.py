@@ -255,13 +255,7 @@ def corrupt_episodes(episodes, parts: dict[str, np.ndarray], spec: Corruption):
     return dataclasses.replace(episodes, arrays=arrays)
 
 
-# the per-frame arrays besides `keypoints` (arms.schema: [N, T, ...]), reversed with them
-PER_FRAME = ("link_length", "keypoints_world")
-
-
-def turned_copies(
-    episodes, parts: dict[str, np.ndarray], copies: int, seed: int = 0, reverse: bool = False
-):
+def turned_copies(episodes, parts: dict[str, np.ndarray], copies: int, seed: int = 0):
     """(episodes, parts) with `copies` extra copies of every episode of parts['train'] appended
     to every array (arms.schema.Episodes) and to parts['train'].
 
@@ -269,11 +263,8 @@ def turned_copies(
     frames) by an angle uniform in [0, 2 pi) in the plane of the first two coordinates, and
     mirrored (x -> -x about the centre, before the turn) with probability 1/2, from the stream
     [seed, n, c, 0x7A]: a turned or mirrored mechanism is a mechanism with the same links. Only
-    `keypoints` turn (`keypoints_world` of a camera file is copied as it is). With `reverse`,
-    each copy also plays backwards with probability 1/2 (every per-frame array, `keypoints`,
-    `link_length` and `keypoints_world`, in reverse frame order; the next draw of the same
-    stream): the same mechanism tracing its path the other way. The same object when copies
-    is 0."""
+    `keypoints` turn (`keypoints_world` of a camera file is copied as it is). The same object
+    when copies is 0."""
     if copies <= 0:
         return episodes, parts
     arrays = episodes.arrays
@@ -291,11 +282,6 @@ def turned_copies(
         if rng.random() < 0.5:
             rot = rot @ np.diag([-1.0, 1.0])
         kp[row, :, :k, :2] = (x - centre) @ rot.T + centre
-        if reverse and rng.random() < 0.5:
-            kp[row] = kp[row, ::-1]
-            for name in PER_FRAME:
-                if name in new:
-                    new[name][row] = new[name][row, ::-1]
     new["keypoints"] = kp.astype(np.asarray(arrays["keypoints"]).dtype)
     out = {name: np.concatenate([np.asarray(a), new[name]]) for name, a in arrays.items()}
     parts = dict(parts)

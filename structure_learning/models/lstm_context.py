@@ -2,9 +2,12 @@
 
 The target pair goes through the `lstm_freq_jerk` branches. Every keypoint of the episode goes
 through a second pair of LSTM branches (time, frequency) whose weights are shared over
-keypoints; the neighbours' embeddings (the target pair and padding masked to zero) are
-flattened over K_max slots and concatenated -> dense -> neighbour representation, which is
-concatenated with the pair representation -> dense -> link logit.
+keypoints; each pair's `nearest` nearest neighbours (by their summed mean distance to the pair's
+two ends, nearest first: the same slots whatever order the keypoints come in) are embedded with
+their x-y and jerk measured from the pair's midpoint in every frame (their PSD their own),
+scaled by (K_max - 2) / neighbours so that the input does not grow with the object, padded to
+K_max slots and flattened -> dense -> neighbour representation, which is concatenated with the
+pair representation -> dense -> link logit (docs/results.md, "What each choice did").
 
 Context arrays come once per distinct episode of the batch (`ctx_*`, [U, K, ...]) with
 `ctx_index` mapping each pair to its episode row, so no per-pair copies of the context exist.
@@ -23,7 +26,7 @@ from structure_learning.models.blocks import KeypointBranches, PairBranches, mlp
 
 @dataclass
 class LSTMContextConfig:
-    k_max: int = 16  # neighbour slots; set from the dataset's K_max when training
+    k_max: int | None = None  # neighbour slots; None: the dataset's K_max (set by training)
     hidden: int = 32  # width of each target-pair LSTM branch
     layers: int = 1
     context_hidden: int = 16  # width of each shared neighbour LSTM branch
@@ -32,22 +35,13 @@ class LSTMContextConfig:
     dense: int = 32
     dense_layers: int = 2
     dropout: float = 0.0
-    shuffle_slots: bool = False  # training puts the neighbours in randomly ordered slots
-    # slot order: "index" (the keypoints' own order; with shuffle_slots, random in training) or
-    # "nearest" (each pair's neighbours sorted by their summed mean distance to its two ends,
-    # the nearest first: the same order whatever order the keypoints come in)
-    slot_order: str = "index"
-    # with slot_order=nearest: only each pair's `nearest` nearest neighbours fill slots (0: all);
-    # then the network takes any number of keypoints, also more than k_max
-    nearest: int = 0
-    # the flattened slots are scaled by (K_max - 2) / (number of neighbours), so that the dense
-    # layer's input does not grow with the size of the object
-    count_norm: bool = False
-    # where the neighbours' x-y and jerk are measured from: "scene" (the episode's frame, one
-    # embedding per keypoint) or "pair" (from the target pair's midpoint in every frame, one
-    # embedding per neighbour of each pair: the centring of the context input on the pair);
-    # "pair" needs slot_order=nearest with nearest > 0. The PSD stays the neighbour's own
-    context_frame: str = "scene"
+    nearest: int = 4  # the neighbours that fill slots, nearest first (1 to k_max)
+
+    def __post_init__(self) -> None:
+        if self.k_max is not None and not 0 < self.nearest <= self.k_max:
+            raise ValueError(
+                f"model.net.nearest must be 1 to k_max ({self.k_max}), got {self.nearest}"
+            )
 
 
 class LSTMContext(nn.Module):
@@ -67,6 +61,8 @@ class LSTMContext(nn.Module):
 
     def __init__(self, config: LSTMContextConfig):
         super().__init__()
+        if config.k_max is None:
+            raise ValueError("lstm_context needs k_max, its number of neighbour slots")
         self.config = config
         self.pair = PairBranches(config.hidden, config.layers, config.dropout)
         self.keypoint = KeypointBranches(
@@ -101,47 +97,14 @@ class LSTMContext(nn.Module):
         # ctx_index: [B] row of each pair's episode in ctx_*; i, j: [B] target keypoints
         # -> logits [B]
         k = ctx_xy.shape[1]
-        nearest = self.config.slot_order == "nearest"
-        if self.config.slot_order not in ("index", "nearest"):
-            raise ValueError(
-                f"slot_order must be 'index' or 'nearest'; got {self.config.slot_order!r}"
-            )
-        few = nearest and 0 < self.config.nearest <= self.config.k_max  # slots: the nearest few
-        if k > self.config.k_max and not few:
-            raise ValueError(
-                f"lstm_context was built for at most {self.config.k_max} keypoints; got {k}"
-            )
-        if self.config.context_frame not in ("scene", "pair"):
-            raise ValueError(
-                f"context_frame must be 'scene' or 'pair'; got {self.config.context_frame!r}"
-            )
-        in_pair_frame = self.config.context_frame == "pair"
-        if in_pair_frame and not few:
-            raise ValueError("context_frame=pair needs slot_order=nearest and nearest > 0")
         slots = torch.arange(k, device=xy.device)
         mask = ctx_valid[ctx_index] & (slots != i[:, None]) & (slots != j[:, None])  # [B, K]
-        if few:  # only the nearest few fill slots: any number of keypoints, [B, nearest, E]
-            order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
-            mask = mask.gather(1, order)
-            if in_pair_frame:  # measured from the pair's midpoint: one embedding per slot
-                emb = self._from_pair(xy, jerk, ctx_xy, ctx_jerk, ctx_psd, ctx_index, order)
-            else:  # one embedding per keypoint of the episode, gathered
-                emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)[ctx_index[:, None], order]
-            emb = emb * mask[..., None]
-        else:
-            emb = self.keypoint(ctx_xy, ctx_jerk, ctx_psd)  # [U, K, E]
-            emb = emb[ctx_index] * mask[..., None]  # [B, K, E]
-            if nearest:
-                order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)
-                emb = emb.gather(1, order[..., None].expand_as(emb))
-        if self.config.count_norm:
-            n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
-            emb = emb * ((self.config.k_max - 2) / n)[..., None]
+        order = self._nearest_first(ctx_xy, ctx_index, i, j, mask)[:, : self.config.nearest]
+        mask = mask.gather(1, order)  # [B, N]
+        emb = self._from_pair(xy, jerk, ctx_xy, ctx_jerk, ctx_psd, ctx_index, order)
+        n = mask.sum(1, keepdim=True).clamp(min=1).to(emb.dtype)  # [B, 1]
+        emb = emb * mask[..., None] * ((self.config.k_max - 2) / n)[..., None]
         emb = F.pad(emb, (0, 0, 0, self.config.k_max - emb.shape[1]))  # [B, K_max, E]
-        if self.training and self.config.shuffle_slots and not nearest:
-            # the keypoints of a batch go to random slots: every slot's weights learn, also
-            # those that only objects larger than the training ones fill at test time
-            emb = emb[:, torch.randperm(self.config.k_max, device=xy.device)]
         context = self.neighbours(emb.flatten(1))  # [B, context_dense]
         pair = self.pair(xy, jerk, psd)  # [B, 2 * hidden]
         return self.head(torch.cat([pair, context], -1)).squeeze(-1)

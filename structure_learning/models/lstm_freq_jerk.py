@@ -20,6 +20,8 @@ from structure_learning.models.lstm_jerk import LSTMJerkConfig
 class LSTMFreqJerkConfig(LSTMJerkConfig):
     """The fields of lstm_jerk's: hidden is the width of each LSTM branch (time, frequency)."""
 
+    dense_layers: int = 2
+
 
 class LSTMFreqJerk(nn.Module):
     level = "pair"

@@ -55,37 +55,36 @@ class RelationalConfig:
     message_layers: int = 3  # rounds of edge -> node -> edge message passing
     spectral_bands: int = 8  # bands the spectrum of d_ij(t) is pooled into
     dropout: float = 0.0
-    # The defaults of the two fields below are those of the first version, so checkpoints
-    # saved before the fields existed load unchanged; conf/model/relational.yaml sets the
-    # current choices. The unit of the mean-distance feature: "pair", the geometric mean of
+    # The unit of the mean-distance feature: "pair", the geometric mean of
     # the two ends' nearest-neighbour distances (local: keypoints far away do not change it),
     # "local", the scene's mean nearest-neighbour distance (about one link, whatever the number
     # of links or arms, but every keypoint moves it), or "scene", the RMS radius of the scene
     # (shrinks as arms get longer).
-    distance_scale: str = "scene"
+    distance_scale: str = "pair"
     # how a node gathers its edges and an edge its triangles: "gated" (a learned gate per edge,
     # summed: independent of the number of keypoints) or "mean"
-    aggregation: str = "mean"
+    aggregation: str = "gated"
     # third keypoints per pair in the triangle layers: the M with the smallest geometric excess
     # (cost grows as K^2 M instead of K^3); 0 = all of them
-    triangle_neighbours: int = 0
+    triangle_neighbours: int = 6
     # partners a keypoint gathers messages from: its M nearest (mean distance); 0 = all. Keeps
     # the evidence local: keypoints far away (another arm, the far end of this one) stay out
-    node_neighbours: int = 0
+    node_neighbours: int = 5
     # widths of the spectral bands: "linear" (equal) or "log" (the lowest bins resolved)
-    spectral_spacing: str = "linear"
+    spectral_spacing: str = "log"
     # lags, as fractions of the clip length T, of the linear-prediction residuals of the
-    # length d_ij(t) (see `prediction_residual`); () = none, as in the first version
-    prediction_lags: tuple[float, ...] = ()
+    # length d_ij(t) (see `prediction_residual`): about 0 where one harmonic drives it (a
+    # slide), large where several joints mix; () = none
+    prediction_lags: tuple[float, ...] = (0.03125, 0.0625, 0.125)
     # what the model assumes of the view of planar [.., 2] input: "plane", the positions are
-    # the plane of motion (as in the first version); "rectify", a camera may have seen the
+    # the plane of motion; "rectify", a camera may have seen the
     # plane at a tilt or in perspective, so each scene is first mapped back onto its plane
     # (structure_learning/views.py: the homography under which the near pairs are most rigid).
     # The map has no weights, and the training scenes of the generator are in plane
     # coordinates, so it runs where the model is used (eval mode: validation, test, predict),
     # not on training batches, where its search would cost more than the network.
     # 3-D input is used as it is (every feature is invariant to rotations in 3-D).
-    view: str = "plane"
+    view: str = "rectify"
     # a second set of the same network's weights for the 2-D scenes that no view makes rigid
     # (3-D motion seen through one camera: `views.planar_excess` above `views.PROJECTED_FROM`);
     # every other scene, and all 3-D input, goes through the first set. Its weights come from

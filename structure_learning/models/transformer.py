@@ -6,12 +6,11 @@ key-padding mask contextualise them (no positional encoding, so the model is
 permutation-equivariant), and an inner product of projected embeddings gives a symmetric
 K x K logit matrix.
 
-The keypoint embedding is either each branch's last hidden state (`embed: final`) or its
-outputs at every step, flattened (`embed: sequence`, the recipe): the attention compares two
-keypoints through their embeddings only, and a last state keeps too little of where a keypoint
-was when (docs/results.md, "The transformer's embedding"). With `embed_norm` (the recipe) the
-projected embedding is layer-normed before the encoder, so that the untrained encoder does not
-wash a scene's keypoints into one vector (docs/results.md, "The transformer's start").
+Each keypoint's embedding is its LSTM branches' outputs at every step, flattened (time steps
+averaged into `steps` bins, frequency into `bins`): the attention compares two keypoints through
+their embeddings only, and a last hidden state keeps too little of where a keypoint was when.
+The projected embedding is layer-normed before the encoder, so that the untrained encoder does
+not wash a scene's keypoints into one vector (docs/results.md, "What each choice did").
 """
 
 from __future__ import annotations
@@ -36,40 +35,18 @@ class TransformerConfig:
     feedforward: int = 128
     head_dim: int = 64  # size of the vectors whose inner products are the logits
     dropout: float = 0.0
-    # the keypoint embedding: "final" (each branch's last hidden state) or "sequence" (each
-    # branch's outputs at `steps` time steps and `bins` frequency bins, flattened)
-    embed: str = "final"
-    steps: int = 25  # sequence: time steps kept (the outputs averaged into this many bins)
-    bins: int = 30  # sequence: frequency bins kept (the same)
-    head_scale: float = 5.0  # initial scale s of the inner-product head's logits
-    # layer-norm each keypoint's projected embedding before the encoder (the recipe): at the
-    # projection's own scale (|W e| about 0.3) the untrained encoder's sublayers, whose outputs
-    # have the scale of a layer norm (about 8), wash out what tells a scene's keypoints apart,
-    # and every pair starts near logit s + b (the all-linked start)
-    embed_norm: bool = False
-    # the encoder layers' layer norms before each sublayer (pre-norm, the recipe) or after each
-    # residual sum (post-norm: the layer of Vaswani et al. and of the thesis' Fig. 2.2)
-    norm_first: bool = True
-    # a learnt embedding of each keypoint's index in the episode, added to its projected
-    # embedding, for this many indices (0: none, the recipe: the model stays
-    # permutation-equivariant). An ablation of the keypoint order (docs/results.md, "Keypoint
-    # order"): with keypoints in body order the index names the keypoint of the structure
-    positions: int = 0
+    steps: int = 25  # time steps of the embedding (the LSTM outputs averaged into this many)
+    bins: int = 30  # frequency bins of the embedding (the same)
 
     def __post_init__(self) -> None:
-        if self.positions < 0:
-            raise ValueError(f"model.net.positions must be 0 or more, got {self.positions}")
-        if self.embed not in EMBEDS:
-            raise ValueError(f"model.net.embed='{self.embed}'; use one of {', '.join(EMBEDS)}")
         if self.steps < 1 or self.bins < 1:
             raise ValueError(
                 f"model.net.steps and bins must be at least 1, got {self.steps}, {self.bins}"
             )
-        if self.head_scale <= 0:
-            raise ValueError(f"model.net.head_scale must be above 0, got {self.head_scale}")
 
 
-EMBEDS = ("final", "sequence")
+#: initial scale s of the inner-product head's logits
+HEAD_SCALE = 10.0
 
 
 class InnerProductHead(nn.Module):
@@ -81,7 +58,7 @@ class InnerProductHead(nn.Module):
     pushes all logits down from their all-positive start.
     """
 
-    def __init__(self, d_model: int, head_dim: int, scale: float = 5.0):
+    def __init__(self, d_model: int, head_dim: int, scale: float):
         super().__init__()
         self.proj = nn.Linear(d_model, head_dim)
         self.log_scale = nn.Parameter(torch.tensor(math.log(scale)))
@@ -102,26 +79,18 @@ class Transformer(nn.Module):
     def __init__(self, config: TransformerConfig):
         super().__init__()
         self.config = config
-        seq = config.embed == "sequence"
         self.embed = KeypointBranches(
-            config.hidden,
-            config.layers,
-            config.dropout,
-            config.steps if seq else None,
-            config.bins if seq else None,
+            config.hidden, config.layers, config.dropout, config.steps, config.bins
         )
         self.proj = nn.Linear(self.embed.out_features, config.d_model)
-        self.embed_norm = nn.LayerNorm(config.d_model) if config.embed_norm else None
-        self.positions = (
-            nn.Embedding(config.positions, config.d_model) if config.positions else None
-        )
+        self.embed_norm = nn.LayerNorm(config.d_model)
         layer = nn.TransformerEncoderLayer(
             config.d_model,
             config.heads,
             config.feedforward,
             config.dropout,
             batch_first=True,
-            norm_first=config.norm_first,
+            norm_first=True,
         )
         # encoder_layers=0 leaves the LSTM embedding as it is (the ablation of the attention)
         self.encoder = (
@@ -130,23 +99,14 @@ class Transformer(nn.Module):
             else None
         )
         self.norm = nn.LayerNorm(config.d_model)
-        self.head = InnerProductHead(config.d_model, config.head_dim, config.head_scale)
+        self.head = InnerProductHead(config.d_model, config.head_dim, HEAD_SCALE)
 
     def forward(
         self, xy: torch.Tensor, jerk: torch.Tensor, psd: torch.Tensor, mask: torch.Tensor
     ) -> torch.Tensor:
         # xy, jerk: [B, K, T, 2]; psd: [B, K, F, 2]; mask: [B, K] bool, True = real keypoint
         # -> logits [B, K, K]; entries outside the valid block mean nothing
-        h = self.proj(self.embed(xy, jerk, psd))  # [B, K, D]
-        if self.positions is not None:
-            k = h.shape[1]
-            if k > self.config.positions:
-                raise ValueError(
-                    f"{k} keypoints but model.net.positions={self.config.positions} indices"
-                )
-            h = h + self.positions.weight[:k]
-        if self.embed_norm is not None:
-            h = self.embed_norm(h)
+        h = self.embed_norm(self.proj(self.embed(xy, jerk, psd)))  # [B, K, D]
         if self.encoder is not None:
             h = self.encoder(h, src_key_padding_mask=~mask)
         return self.head(self.norm(h))

@@ -94,13 +94,9 @@ class EpisodeDataModule(L.LightningDataModule):
         self.features = fit_feature_ranges(self.episodes, self.parts, self.features)
         if self.augment.copies:
             self.episodes, self.parts = turned_copies(
-                self.episodes, self.parts, self.augment.copies, self.seed, self.augment.reverse
+                self.episodes, self.parts, self.augment.copies, self.seed
             )
-            log.info(
-                "training part: %d turned copies of each episode%s",
-                self.augment.copies,
-                ", each played backwards with probability 1/2" if self.augment.reverse else "",
-            )
+            log.info("training part: %d turned copies of each episode", self.augment.copies)
         self.tensors = episode_tensors(self.episodes, self.features, self.path)
         self.datasets = {part: self._dataset(part) for part in SPLIT_PARTS}
         counts = self.pair_counts
@@ -212,15 +208,9 @@ class PairDataModule(EpisodeDataModule):
 
 
 class ObjectDataModule(EpisodeDataModule):
-    """One sample per episode, padded to K_max, with a key-padding mask. merge_features=True:
-    `augment.merge` sets scenes beside each other in the features (for the transformer, which
-    reads x-y, jerk and PSD), not in the raw keypoints."""
+    """One sample per episode, padded to K_max, with a key-padding mask."""
 
     level = "object"
-
-    def __init__(self, *args, merge_features: bool = False, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.merge_features = merge_features
 
     def _dataset(self, part: str) -> Dataset:
         if part != "train" or not self.augment.active:
@@ -232,5 +222,4 @@ class ObjectDataModule(EpisodeDataModule):
             self.parts[part],
             self.augment,
             torch.as_tensor(scale).float(),
-            merge_features=self.merge_features,
         )

@@ -64,7 +64,6 @@ class StructureModule(L.LightningModule):
         features: dict | None = None,
         k_max: int | None = None,
         output_bias: float | None = None,
-        two_apart_weight: float = 1.0,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -94,31 +93,16 @@ class StructureModule(L.LightningModule):
         m = unordered_pair_mask(batch["mask"])
         return logits[m], batch["adjacency"][m], logits
 
-    def _loss(
-        self, logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None = None
-    ) -> torch.Tensor:
+    def _loss(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         pw = self.hparams.pos_weight
         pos_weight = None if pw is None else torch.tensor(float(pw), device=logits.device)
-        return F.binary_cross_entropy_with_logits(
-            logits, target, weight=weight, pos_weight=pos_weight
-        )
+        return F.binary_cross_entropy_with_logits(logits, target, pos_weight=pos_weight)
 
     def training_step(self, batch, batch_idx):
         logits, target, _ = self._scores(batch)
-        loss = self._loss(logits, target, self._two_apart(batch))
+        loss = self._loss(logits, target)
         self.log("train_loss", loss, on_step=True, on_epoch=True, batch_size=len(target))
         return loss
-
-    def _two_apart(self, batch) -> torch.Tensor | None:
-        """[P] loss weights of an object-level batch's counted pairs: `two_apart_weight` for the
-        non-links whose keypoints share a linked neighbour, 1 elsewhere (None: all 1)."""
-        w = float(self.hparams.two_apart_weight)
-        if self.level == "pair" or w == 1.0:
-            return None
-        a = batch["adjacency"]
-        two = (torch.bmm(a, a) > 0) & (a == 0)
-        m = unordered_pair_mask(batch["mask"])
-        return torch.where(two[m], w, 1.0).to(a.dtype)
 
     def validation_step(self, batch, batch_idx):
         logits, target, _ = self._scores(batch)

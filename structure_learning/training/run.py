@@ -58,10 +58,6 @@ from structure_learning.training.runs import (
 
 log = logging.getLogger(__name__)
 
-#: `model.threshold=val`: the reported test metrics cut at the F1-best threshold of the
-#: validation part (fitted once training is over, on the best checkpoint's predictions)
-VAL_THRESHOLD = "val"
-
 
 def _dirname(overrides: str) -> str:
     """A run directory name from Hydra's override_dirname ('' -> 'default')."""
@@ -105,7 +101,6 @@ def build_datamodule(
         pin_memory=bool(cfg.loader.pin_memory),
         seed=int(cfg.seed),
         corrupt=_container(cfg.get("corrupt")),
-        # model.copies: turned copies of the training episodes, a training choice of the model
         augment=aug,
         # models of raw positions read 3-D keypoints too; the feature models x-y only
         dims=(2, 3) if reads_positions_only(name) else (2,),
@@ -115,11 +110,10 @@ def build_datamodule(
     except ValueError as err:
         raise DataError(str(err)) from None
     # an object-level feature model (the transformer) sees each batch through its mask, so
-    # removed keypoints reach it, and merged scenes are built from its features; every other
-    # option changes raw positions its features do not read again
-    features_object = MODEL_LEVEL[name] == "object" and not reads_positions_only(name)
-    if features_object:
-        spec = dataclasses.replace(spec, remove=0.0, merge=0.0)
+    # removed keypoints reach it; every other option changes raw positions its features do not
+    # read again
+    if MODEL_LEVEL[name] == "object" and not reads_positions_only(name):
+        spec = dataclasses.replace(spec, remove=0.0)
     if spec.active and not reads_positions_only(name):
         raise DataError(
             f"augment (fresh noise per training batch) needs a model that reads raw keypoints, "
@@ -132,19 +126,13 @@ def build_datamodule(
             context=needs_context(name),
             group_by_episode=bool(cfg.model.get("group_by_episode", False)),
         )
-    return ObjectDataModule(**kwargs, merge_features=features_object)
+    return ObjectDataModule(**kwargs)
 
 
 def _augment(cfg: DictConfig) -> dict:
-    """The `augment` options with the model's own training choices: `model.copies` (turned
-    copies of the training episodes) and `model.remove` (each keypoint left out of a training
-    scene with this probability, unless `augment.remove` is set)."""
-    aug = {**(_container(cfg.get("augment")) or {}), "copies": int(cfg.model.get("copies", 0))}
-    if cfg.model.get("reverse"):  # model.reverse: those copies also played backwards
-        aug["reverse"] = bool(cfg.model.reverse)
-    if not aug.get("remove") and cfg.model.get("remove"):
-        aug["remove"] = float(cfg.model.remove)
-    return aug
+    """The `augment` options (a model's config sets its own: the transformer's `copies` and
+    `remove`, conf/model/*.yaml)."""
+    return _container(cfg.get("augment")) or {}
 
 
 def feature_settings(cfg: DictConfig, ckpt: dict | None = None) -> dict:
@@ -186,15 +174,6 @@ def model_kwargs(cfg: DictConfig, k_max: int) -> dict:
                 f"model {name} has model.net.k_max={kwargs['k_max']} but the data has up to "
                 f"{k_max} keypoints per episode; set model.net.k_max=null"
             )
-    positions = int(kwargs.get("positions") or 0)
-    merged = bool((cfg.get("augment") or {}).get("merge"))
-    largest = k_max * (2 if merged else 1)  # augment.merge: two scenes side by side
-    if 0 < positions < largest:
-        why = " (augment.merge puts two scenes in one)" if merged else ""
-        raise DataError(
-            f"model.net.positions={positions} indices, but the scenes hold up to {largest} "
-            f"keypoints{why}; set model.net.positions={largest} or more"
-        )
     try:
         model_config(name, **kwargs)
     except (TypeError, ValueError) as err:
@@ -246,7 +225,6 @@ def build_module(cfg: DictConfig, dm) -> StructureModule:
         features=dict(dm.features),  # with the ranges fitted on the training part
         k_max=dm.k_max,
         output_bias=_output_bias(m.get("output_bias"), dm),
-        two_apart_weight=float(m.get("two_apart_weight", 1.0)),
     )
 
 
@@ -462,17 +440,13 @@ class TestedRun:
 
 
 def fixed_threshold(cfg: DictConfig) -> float:
-    """`model.threshold` as a number: the cut of the validation metrics while training (0.5
-    with `model.threshold=val`, whose cut is only fitted once training is over)."""
+    """`model.threshold` as a number: the cut of the reported test metrics and of the
+    validation metrics while training."""
     value = cfg.model.get("threshold", 0.5)
-    if value == VAL_THRESHOLD:
-        return 0.5
     try:
         return float(value)
     except (TypeError, ValueError):
-        raise DataError(
-            f"model.threshold must be a probability or '{VAL_THRESHOLD}', not {value!r}"
-        ) from None
+        raise DataError(f"model.threshold must be a probability, not {value!r}") from None
 
 
 def validation_cut(trainer, module: StructureModule, dm) -> tuple[float, float] | None:
@@ -489,18 +463,6 @@ def validation_cut(trainer, module: StructureModule, dm) -> tuple[float, float] 
     n_kp = dm.episodes.arrays["n_keypoints"][val_eps].astype(np.int64)
     probs = module.test_probabilities(val_eps, dm.k_max, n_kp)
     return M.f1_best_threshold(probs, dm.episodes.arrays["adjacency"][val_eps], n_kp)
-
-
-def run_threshold(cfg: DictConfig, run: TestedRun) -> float:
-    """The cut of the reported test metrics: `model.threshold`, or with `model.threshold=val`
-    the F1-best cut on the validation part (DataError when the split has none)."""
-    if cfg.model.get("threshold", 0.5) != VAL_THRESHOLD:
-        return fixed_threshold(cfg)
-    if run.val_cut is None:
-        raise DataError(
-            f"model.threshold={VAL_THRESHOLD} needs a validation part; split '{run.split}' has none"
-        )
-    return run.val_cut[0]
 
 
 def tested_run(dm, module: StructureModule, start: float) -> TestedRun:
@@ -553,7 +515,7 @@ def _identity(cfg: DictConfig) -> dict:
 
 def run_metrics(cfg: DictConfig, run: TestedRun, training: dict) -> dict:
     """metrics.json of a run (docs/CONTRACTS.md): who it is, its test scores, `training`."""
-    threshold = run_threshold(cfg, run)
+    threshold = fixed_threshold(cfg)
     parts = run.parts
     return {
         **_identity(cfg),
@@ -574,8 +536,8 @@ def run_metrics(cfg: DictConfig, run: TestedRun, training: dict) -> dict:
 
 def _val_threshold(cfg: DictConfig, run: TestedRun) -> dict | None:
     """The F1-best cut of the validation part, and the test metrics at it and at the fixed
-    cut (`model.threshold` as a number, 0.5 with `val`): the same weights under both decision
-    rules, whichever the run reports; None without a validation part."""
+    cut (`model.threshold`): the same weights under both decision rules; None without a
+    validation part."""
     if run.val_cut is None:
         return None
     cut, val_f1 = run.val_cut

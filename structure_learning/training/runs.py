@@ -106,30 +106,12 @@ class CheckpointError(InputError):
 # -- writing: config id, versions, metrics.json, predictions.h5 --------------------------------
 
 #: top-level config keys that do not change what a run computes (or only its seed)
-CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume")
-INACTIVE_UNLESS_SET = ("corrupt", "augment")
-DATA_OPTION_KEYS = (
-    "noise",
-    "missing",
-    "drop_frames",
-    "n_frames",
-    "similarity",
-    "remove",
-    "merge",
-)
-#: model.net keys added after runs were made, with the value those runs had: a run that keeps
-#: it keeps its config id (and its cell in the report)
-NET_KEYS_ADDED = {
-    "slot_order": "index",
-    "nearest": 0,
-    "context_frame": "scene",
-    "norm_first": True,
-    "positions": 0,
-}
+#: (and `checkpoint`: an evaluated checkpoint's seed is in its path)
+CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume", "checkpoint")
 
 
 def config_id(cfg: DictConfig) -> str:
-    """12 hex digits: hash of the resolved config without seed, paths, hydra and resume."""
+    """12 hex digits: hash of the resolved config without the keys of CONFIG_ID_EXCLUDE."""
     c = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     OmegaConf.set_struct(c, False)
     for key in list(c.get("paths") or {}):
@@ -139,17 +121,6 @@ def config_id(cfg: DictConfig) -> str:
     d = OmegaConf.to_container(c, resolve=True)
     for key in CONFIG_ID_EXCLUDE:
         d.pop(key, None)
-    for key in INACTIVE_UNLESS_SET:  # runs from before these options keep their id
-        group = d.get(key) or {}
-        if isinstance(group.get("camera"), dict) and not group["camera"].get("enabled"):
-            group.pop("camera")  # a camera that is off (the default) changes nothing
-        if not group.get("camera") and not any(group.get(k) for k in DATA_OPTION_KEYS):
-            d.pop(key, None)
-    d.pop("checkpoint", None)  # an evaluated checkpoint's seed is in its path
-    net = (d.get("model") or {}).get("net") or {}
-    for key, before in NET_KEYS_ADDED.items():
-        if key in net and net[key] == before:
-            net.pop(key)
     text = json.dumps(d, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 

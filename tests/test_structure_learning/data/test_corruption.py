@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers.configs import compose_train
 
 from arms.schema import read_episodes
 from structure_learning.data import DataError
 from structure_learning.data.augment import (
     Augment,
     augment_batch,
-    merge_feature_scenes,
     merge_scenes,
 )
 from structure_learning.data.corruption import (
@@ -24,7 +24,6 @@ from structure_learning.data.corruption import (
     episode_link_scale,
     fill_missing,
 )
-from helpers.configs import compose_train
 from structure_learning.data.synthetic import synthetic_episodes, write_synthetic_datasets
 from structure_learning.training.datamodules import ObjectDataModule, PairDataModule
 from structure_learning.training.run import train
@@ -265,38 +264,3 @@ def test_augment_merge_sets_a_second_scene_down_beside_the_first(episodes):
     assert not none[1][:, k:].any() and not none[2][:, k:].any()
     with pytest.raises(ValueError, match="augment.merge must be in"):
         Augment(merge=1.5)
-
-
-def test_merged_feature_scenes_move_the_second_scene_beside_the_first():
-    """The transformer's merge: the partner's x-y moved by one shift (its jerk and PSD, which a
-    move does not change, kept), its links kept and none across the two, and the discs that
-    hold the two scenes' x-y apart."""
-    g = torch.Generator().manual_seed(0)
-    b, k, t, f = 5, 6, 9, 4
-    xy, jerk = torch.rand(b, k, t, 2) * 2 - 1, torch.randn(b, k, t, 2)
-    psd = torch.rand(b, k, f, 2)
-    n = torch.tensor([6, 4, 5, 3, 6])
-    mask = torch.arange(k)[None] < n[:, None]
-    adj = (torch.rand(b, k, k) < 0.4).float()
-    adj = torch.triu(adj, 1) + torch.triu(adj, 1).transpose(1, 2)
-    out_xy, out_jerk, out_psd, joined, a = merge_feature_scenes(xy, jerk, psd, mask, adj, 1.0, g)
-    assert out_xy.shape == (b, 2 * k, t, 2) and out_psd.shape == (b, 2 * k, f, 2)
-    partner = (torch.arange(b) + 1) % b
-    assert torch.equal(joined[:, :k], mask) and torch.equal(joined[:, k:], mask[partner])
-    assert torch.equal(out_xy[:, :k], xy) and torch.equal(out_jerk[:, :k], jerk)
-    for i in range(b):
-        m, m2 = mask[i], mask[partner[i]]
-        shift = out_xy[i, k:][m2] - xy[partner[i]][m2]  # one shift for every keypoint and frame
-        torch.testing.assert_close(shift, shift[:1, :1].expand_as(shift))
-        assert torch.equal(out_jerk[i, k:][m2], jerk[partner[i]][m2])
-        assert torch.equal(out_psd[i, k:][m2], psd[partner[i]][m2])
-        assert torch.equal(a[i, k:, k:][m2][:, m2], adj[partner[i]][m2][:, m2])
-        assert not a[i, :k, k:].any() and not a[i, k:, :k].any()
-        first, second = xy[i][m].reshape(-1, 2), out_xy[i, k:][m2].reshape(-1, 2)
-        c1, c2 = first.mean(0), second.mean(0)
-        r1 = (first - c1).norm(dim=-1).max()
-        r2 = (second - c2).norm(dim=-1).max()
-        assert (c1 - c2).norm() >= r1 + r2 - 1e-5  # the discs lie apart
-    none = merge_feature_scenes(xy, jerk, psd, mask, adj, 0.0, g)
-    assert not none[3][:, k:].any() and not none[4][:, k:].any()
-    assert not none[0][:, k:].any()  # unchosen scenes get padded (zero) slots

@@ -88,47 +88,9 @@ def test_an_epoch_with_copies_is_as_long_as_one_without(data_dir):
     assert len(more.val_dataloader()) == len(plain.val_dataloader())
 
 
-def test_model_copies_reach_the_datamodule(make_cfg):
+def test_copies_reach_the_datamodule(make_cfg):
     from structure_learning.training.run import build_datamodule
 
-    cfg = make_cfg("lstm_baseline", "+model.copies=2")
+    cfg = make_cfg("lstm_baseline", "augment.copies=2")
     dm = build_datamodule(cfg)
     assert dm.augment.copies == 2
-
-
-def test_reversed_copies_play_the_episode_backwards(data_dir):
-    eps = read_episodes(data_dir / "fixed.h5")
-    parts = {p: eps.split("unseen", p) for p in ("train", "val", "test")}
-    plain, plain_parts = turned_copies(eps, parts, copies=2, seed=3)
-    out, new_parts = turned_copies(eps, parts, copies=2, seed=3, reverse=True)
-    n, train = len(eps), parts["train"]
-    assert np.array_equal(new_parts["train"], plain_parts["train"])
-    backwards = forwards = 0
-    for row, src in enumerate(np.repeat(train, 2)):
-        k = int(eps["n_keypoints"][src])
-        a, b = plain["keypoints"][n + row, :, :k], out["keypoints"][n + row, :, :k]
-        if np.array_equal(a, b):
-            forwards += 1
-            continue
-        # the same turn, frames in reverse order; the link lengths reversed with them
-        np.testing.assert_array_equal(b, a[::-1])
-        np.testing.assert_array_equal(
-            out["link_length"][n + row], plain["link_length"][n + row, ::-1]
-        )
-        assert np.array_equal(out["adjacency"][n + row], eps["adjacency"][src])
-        backwards += 1
-    assert backwards and forwards  # each copy backwards with probability 1/2
-    # the file's own episodes stay as they are
-    assert np.array_equal(out["keypoints"][:n], eps["keypoints"], equal_nan=True)
-
-
-def test_reverse_without_copies_is_refused_in_one_line():
-    with pytest.raises(ValueError, match="model.copies"):
-        augment({"reverse": True})
-
-
-def test_model_reverse_reaches_the_datamodule(make_cfg):
-    from structure_learning.training.run import build_datamodule
-
-    dm = build_datamodule(make_cfg("transformer", "+model.reverse=true"))
-    assert dm.augment.reverse and dm.augment.copies == 3

@@ -78,37 +78,16 @@ def test_lstm_context_ignores_masked_neighbours():
     y = dict(x)
     y["ctx_xy"] = x["ctx_xy"].clone()
     y["ctx_xy"][0, 4:] = 7.0  # padding of episode 0
-    y["ctx_xy"][1, 5] = -3.0  # keypoint 5 of episode 1 is j of the third pair only
+    y["ctx_xy"][1, 5] = -3.0  # keypoint 5 of episode 1
     out = net(*(y[k] for k in MODEL_INPUTS["lstm_context"]))
-    assert torch.allclose(out[0], ref[0]) and torch.allclose(out[2], ref[2])
-    assert not torch.allclose(out[1], ref[1])  # ... but a neighbour of the second pair
+    assert torch.allclose(out[0], ref[0])  # padding is no neighbour
+    assert not torch.allclose(out[1], ref[1])  # ... but keypoint 5 is one of the second pair
 
 
-@pytest.mark.parametrize("shuffle", [True, False])
-def test_lstm_context_trains_every_neighbour_slot_with_shuffled_slots(shuffle):
-    """Objects of 6 keypoints fill 6 of the 8 slots. With shuffle_slots (the default of
-    conf/model/lstm_context.yaml) training reaches the weights of all 8, which larger objects
-    at test time fill; without it slots 6 and 7 never learn (unseen topologies: issue 12)."""
-    torch.manual_seed(0)
-    net = build_model("lstm_context", hidden=8, k_max=8, context_hidden=4, shuffle_slots=shuffle)
-    net.train()
-    x = _pair_inputs()
-    for _ in range(10):  # ten training batches
-        net(*(x[k] for k in MODEL_INPUTS["lstm_context"])).sum().backward()
-    weight = net.neighbours[0].weight.grad.reshape(-1, 8, net.keypoint.out_features)
-    learnt = weight.abs().sum(dim=(0, 2)) > 0  # [K_max]
-    assert learnt.tolist() == [True] * 8 if shuffle else [True] * 6 + [False] * 2
-    net.eval()  # evaluation puts the keypoints in their own slots: no randomness
-    a = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
-    assert torch.equal(a, net(*(x[k] for k in MODEL_INPUTS["lstm_context"])))
-
-
-@pytest.mark.parametrize("order", ["nearest", "index"])
-def test_lstm_context_nearest_slots_do_not_depend_on_the_keypoint_order(order):
-    """With slot_order=nearest each pair's neighbours fill the slots nearest first, so the
-    logits of the same pairs do not change when the episode's keypoints come in another order;
-    in index order (without shuffling) they do."""
-    net = _small("lstm_context", slot_order=order)
+def test_lstm_context_nearest_slots_do_not_depend_on_the_keypoint_order():
+    """Each pair's neighbours fill the slots nearest first, so the logits of the same pairs do
+    not change when the episode's keypoints come in another order."""
+    net = _small("lstm_context")
     x = _pair_inputs()
     ref = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
     perm = torch.tensor([5, 3, 0, 4, 1, 2])  # episode 1 (6 valid keypoints) reordered
@@ -121,8 +100,7 @@ def test_lstm_context_nearest_slots_do_not_depend_on_the_keypoint_order(order):
     y["j"] = torch.where(x["ctx_index"] == 1, inverse[x["j"]], x["j"])
     out = net(*(y[k] for k in MODEL_INPUTS["lstm_context"]))
     assert torch.allclose(out[0], ref[0])  # episode 0 untouched
-    same = torch.allclose(out[1:], ref[1:], atol=1e-6)
-    assert same if order == "nearest" else not same
+    assert torch.allclose(out[1:], ref[1:], atol=1e-6)
 
 
 def test_lstm_context_nearest_slots_put_the_nearest_neighbour_first():
@@ -136,15 +114,14 @@ def test_lstm_context_nearest_slots_put_the_nearest_neighbour_first():
         ctx_xy, torch.tensor([0]), torch.tensor([0]), torch.tensor([1]), mask
     )
     assert order.tolist() == [[3, 2, 0, 1]]
-    with pytest.raises(ValueError, match="slot_order"):
-        x = _pair_inputs()
-        _small("lstm_context", slot_order="far")(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
+    with pytest.raises(ValueError, match="nearest must be 1 to k_max"):
+        _small("lstm_context", nearest=9)
 
 
 def test_lstm_context_nearest_keeps_only_the_nearest_neighbours():
-    """slot_order=nearest with nearest=2: a pair's logit reads its two nearest neighbours only,
+    """nearest=2: a pair's logit reads its two nearest neighbours only,
     so moving the others' signals (not their positions' order) changes nothing."""
-    net = _small("lstm_context", slot_order="nearest", nearest=2)
+    net = _small("lstm_context", nearest=2)
     x = _pair_inputs()
     x["ctx_xy"] = torch.arange(6.0)[None, :, None, None].expand(2, 6, T, 2).clone()  # on a line
     x["i"], x["j"] = torch.tensor([0, 0, 2]), torch.tensor([1, 1, 3])
@@ -173,19 +150,15 @@ def test_lstm_context_with_the_nearest_few_takes_more_keypoints_than_its_slots()
         "i": torch.tensor([0, 3]),
         "j": torch.tensor([11, 7]),
     }
-    out = _small("lstm_context", slot_order="nearest", nearest=4)(
-        *(x[n] for n in MODEL_INPUTS["lstm_context"])
-    )
+    out = _small("lstm_context", nearest=4)(*(x[n] for n in MODEL_INPUTS["lstm_context"]))
     assert out.shape == (2,) and torch.isfinite(out).all()
-    with pytest.raises(ValueError, match="at most 8 keypoints"):
-        _small("lstm_context")(*(x[n] for n in MODEL_INPUTS["lstm_context"]))
 
 
 def test_lstm_context_in_the_pair_frame_reads_the_neighbours_from_the_pair():
-    """context_frame=pair: the slotted neighbours' x-y and jerk enter the shared time branch
-    from the target pair's midpoint, so moving the whole scene (pair and neighbours alike)
-    leaves every neighbour embedding as it was; in the scene frame it moves them."""
-    net = _small("lstm_context", slot_order="nearest", nearest=3, context_frame="pair")
+    """The slotted neighbours' x-y and jerk enter the shared time branch from the target pair's
+    midpoint, so moving the whole scene (pair and neighbours alike) leaves every neighbour
+    embedding as it was; in the scene's own frame it would move them."""
+    net = _small("lstm_context", nearest=3)
     x = _pair_inputs()
     order = torch.tensor([[2, 3, 4], [0, 2, 3], [0, 1, 4]])
     shift = torch.tensor([0.3, -0.2])
@@ -205,8 +178,6 @@ def test_lstm_context_in_the_pair_frame_reads_the_neighbours_from_the_pair():
     assert torch.allclose(ref[..., half:], scene[rows, order][..., half:])
     logits = net(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
     assert logits.shape == (B,) and torch.isfinite(logits).all()
-    with pytest.raises(ValueError, match="context_frame=pair needs"):
-        _small("lstm_context", context_frame="pair")(*(x[k] for k in MODEL_INPUTS["lstm_context"]))
 
 
 def _object_inputs(k=K, n_valid=(4, 6, 5)):
@@ -226,24 +197,14 @@ def _run(net, x):
     return net(x["xy"], x["jerk"], x["psd"], x["mask"])
 
 
-EMBEDDINGS = [
-    {"embed": "final"},
-    {"embed": "sequence"},
-    {"embed": "sequence", "embed_norm": True},
-    {"embed": "sequence", "embed_norm": True, "norm_first": False},
-]
-
-
-@pytest.mark.parametrize("embed", EMBEDDINGS)
-def test_transformer_is_symmetric(embed):
-    logits = _run(_small("transformer", **embed), _object_inputs())
+def test_transformer_is_symmetric():
+    logits = _run(_small("transformer"), _object_inputs())
     assert logits.shape == (B, K, K)
     assert torch.equal(logits, logits.transpose(1, 2))
 
 
-@pytest.mark.parametrize("embed", EMBEDDINGS)
-def test_transformer_is_permutation_equivariant(embed):
-    net = _small("transformer", **embed)
+def test_transformer_is_permutation_equivariant():
+    net = _small("transformer")
     x = _object_inputs(n_valid=(6, 6, 6))
     perm = torch.tensor([3, 0, 5, 1, 4, 2])
     y = {n: v[:, perm] for n, v in x.items()}
@@ -253,9 +214,8 @@ def test_transformer_is_permutation_equivariant(embed):
     assert ref.std() > 1e-4
 
 
-@pytest.mark.parametrize("embed", EMBEDDINGS)
-def test_transformer_is_padding_invariant(embed):
-    net = _small("transformer", **embed)
+def test_transformer_is_padding_invariant():
+    net = _small("transformer")
     x = _object_inputs(n_valid=(4, 6, 5))
     ref = _run(net, x)
     big = {n: torch.cat([v, torch.zeros_like(v[:, :3])], 1) for n, v in x.items()}  # K 6 -> 9
@@ -268,21 +228,6 @@ def test_transformer_is_padding_invariant(embed):
     y["psd"] = x["psd"].clone()
     y["psd"][0, 4:] = 9.0
     assert torch.allclose(_run(net, y)[0, :4, :4], ref[0, :4, :4], atol=1e-5)
-
-
-def test_transformer_positions_tie_a_keypoint_to_its_index():
-    """model.net.positions (the keypoint-order ablation): with index embeddings the answer
-    depends on the order the keypoints come in; more keypoints than indices is refused."""
-    net = _small("transformer", embed="sequence", embed_norm=True, positions=6)
-    x = _object_inputs(n_valid=(6, 6, 6))
-    perm = torch.tensor([3, 0, 5, 1, 4, 2])
-    y = {n: v[:, perm] for n, v in x.items()}
-    ref, out = _run(net, x), _run(net, y)
-    assert torch.equal(ref, ref.transpose(1, 2))
-    assert not torch.allclose(out, ref[:, perm][:, :, perm], atol=1e-3)
-    big = {n: torch.cat([v, v[:, :1]], 1) for n, v in x.items()}  # 7 keypoints, 6 indices
-    with pytest.raises(ValueError, match="model.net.positions=6"):
-        _run(net, big)
 
 
 def test_transformer_without_encoder_layers_reads_each_pair_alone():

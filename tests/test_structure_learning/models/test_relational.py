@@ -18,11 +18,21 @@ def scene():
     return kp, ep["links"][i], ep["adjacency"][i, :n, :n]
 
 
-#: the first version (the dataclass defaults) and the current one (conf/model/relational.yaml),
-#: with few enough triangle neighbours that the sparse path runs on the test scene
+#: the first version and the current one (the RelationalConfig defaults), with few enough
+#: triangle neighbours that the sparse path runs on the test scene; both on the plane of motion
+FIRST = {
+    "distance_scale": "scene",
+    "aggregation": "mean",
+    "triangle_neighbours": 0,
+    "node_neighbours": 0,
+    "spectral_spacing": "linear",
+    "prediction_lags": (),
+    "view": "plane",
+}
 VARIANTS = {
-    "first": {},
+    "first": FIRST,
     "current": {
+        "view": "plane",
         "distance_scale": "pair",
         "aggregation": "gated",
         "triangle_neighbours": 3,
@@ -42,8 +52,8 @@ def model(request):
 
 def test_sparse_triangles_equal_dense_ones_when_every_third_keypoint_is_kept(scene):
     torch.manual_seed(0)
-    dense = Relational(RelationalConfig(hidden=16, aggregation="gated")).eval()
-    sparse = Relational(RelationalConfig(hidden=16, aggregation="gated")).eval()
+    dense = Relational(RelationalConfig(hidden=16, **{**FIRST, "aggregation": "gated"})).eval()
+    sparse = Relational(RelationalConfig(hidden=16, **{**FIRST, "aggregation": "gated"})).eval()
     sparse.load_state_dict(dense.state_dict())
     k = scene[0].shape[1]
     sparse.config.triangle_neighbours = k - 3  # the sparse path, keeping all but one

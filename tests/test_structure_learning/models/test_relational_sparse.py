@@ -79,7 +79,9 @@ def test_training_and_small_scenes_take_the_dense_path():
     assert not net.uses_edge_list(1000)  # training mode
     net.eval()
     assert not net.uses_edge_list(net.sparse_from - 1) and net.uses_edge_list(net.sparse_from)
-    first = Relational(RelationalConfig(hidden=8, message_layers=1)).eval()
+    first = Relational(
+        RelationalConfig(hidden=8, message_layers=1, triangle_neighbours=0, node_neighbours=0)
+    ).eval()
     assert not first.uses_edge_list(1000)  # no neighbour limits: every pair matters
 
 

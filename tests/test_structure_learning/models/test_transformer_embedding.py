@@ -1,4 +1,4 @@
-"""The transformer's keypoint embedding (`model.net.embed`) and the recipe that uses it."""
+"""The transformer's keypoint embedding (every step of its LSTM branches) and its recipe."""
 
 import pytest
 import torch
@@ -7,6 +7,7 @@ from hydra import compose, initialize_config_dir
 
 from structure_learning.models import build_model
 from structure_learning.models.blocks import KeypointBranches
+from structure_learning.models.transformer import HEAD_SCALE
 
 SMALL = dict(hidden=8, d_model=16, feedforward=16, head_dim=8, heads=2)
 
@@ -42,25 +43,23 @@ def test_sequence_embedding_keeps_every_step_and_bin():
 
 def test_sequence_embedding_reads_other_clip_lengths_at_the_same_size():
     torch.manual_seed(0)
-    net = build_model("transformer", embed="sequence", steps=12, bins=5, **SMALL).eval()
+    net = build_model("transformer", steps=12, bins=5, **SMALL).eval()
     mask = torch.ones(2, 5, dtype=torch.bool)
     for t, f in ((12, 5), (24, 9), (7, 3)):
         logits = net(*_inputs(t=t, f=f), mask)
         assert logits.shape == (2, 5, 5) and torch.isfinite(logits).all()
 
 
-@pytest.mark.parametrize(
-    "bad", [{"embed": "mean"}, {"steps": 0}, {"head_scale": 0.0}, {"positions": -1}]
-)
+@pytest.mark.parametrize("bad", [{"steps": 0}, {"bins": 0}])
 def test_transformer_settings_are_checked_in_one_line(bad):
     with pytest.raises(ValueError) as err:
         build_model("transformer", **bad)
     assert "model.net." in str(err.value) and "\n" not in str(err.value)
 
 
-def test_head_scale_sets_the_initial_scale_of_the_logits():
-    net = build_model("transformer", head_scale=20.0, **SMALL)
-    assert net.head.log_scale.exp().item() == pytest.approx(20.0)
+def test_the_head_starts_at_its_scale():
+    net = build_model("transformer", **SMALL)
+    assert net.head.log_scale.exp().item() == pytest.approx(HEAD_SCALE)
 
 
 def _scene(seed, b=4, k=8, t=25, f=30):
@@ -75,10 +74,13 @@ def _scene(seed, b=4, k=8, t=25, f=30):
     return xy, jerk, psd, torch.ones(b, k, dtype=torch.bool)
 
 
-def _start_spread(seed, **kw):
-    """The spread of the untrained network's logits over a scene's pairs (mean over scenes)."""
+def _start_spread(seed, normed: bool):
+    """The spread of the untrained network's logits over a scene's pairs (mean over scenes),
+    with its embedding norm or without it."""
     torch.manual_seed(seed)
-    net = build_model("transformer", embed="sequence", head_scale=10.0, **kw).eval()
+    net = build_model("transformer").eval()
+    if not normed:
+        net.embed_norm = torch.nn.Identity()
     with torch.no_grad():
         logits = net(*_scene(seed))
     iu = torch.triu_indices(8, 8, 1)
@@ -87,38 +89,36 @@ def _start_spread(seed, **kw):
 
 @pytest.mark.parametrize("seed", range(3))
 def test_the_embedding_norm_keeps_a_scenes_keypoints_apart_at_the_start(seed):
-    """The all-linked start (docs/results.md, "The transformer's start"): at the projection's
+    """The all-linked start: at the projection's
     own scale the untrained encoder gives every keypoint of a scene nearly one vector, so every
     pair starts at the same logit; layer-normed embeddings start apart (about 100 times the
     spread), and the head has something to learn from in the first epoch."""
-    plain, normed = _start_spread(seed), _start_spread(seed, embed_norm=True)
+    plain, normed = _start_spread(seed, False), _start_spread(seed, True)
     assert plain < 1e-3
     assert normed > 20 * plain
 
 
 def test_the_transformer_recipe():
-    """What moved the transformer (docs/results.md, "The transformer's embedding", "The
-    transformer's start" and "The transformer's head and its training scenes"): the LSTM
-    branches' outputs at every step, a head that starts at scale 10, keypoints left out of the
-    training scenes, the embedding layer-normed before the encoder, the PSD on a log scale,
-    turned and mirrored copies of the training scenes; undoing one of them fails here."""
+    """What moved the transformer (docs/results.md, "What each choice did"): the LSTM branches'
+    outputs at every step, keypoints left out of the training scenes, the PSD on a log scale,
+    turned and mirrored copies of the training scenes, the default trainer; undoing one of them
+    fails here."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["model=transformer"])
     net = cfg.model.net
-    assert (net.embed, net.steps, net.bins, net.head_scale) == ("sequence", 25, 30, 10.0)
-    assert net.embed_norm is True and cfg.model.features.log_psd is True
-    assert cfg.model.remove == 0.2
-    assert cfg.model.copies == 3
+    assert (net.steps, net.bins) == (25, 30) and cfg.model.features.log_psd is True
+    assert cfg.augment.remove == 0.2 and cfg.augment.copies == 3
+    assert cfg.trainer.max_epochs == 60
     # 25 steps are the x-y and jerk signals at the shared stride, 30 bins the Welch PSD
     assert 200 // cfg.features.stride == net.steps
     assert cfg.features.nperseg // 2 + 1 == net.bins
 
 
 def test_two_arm_scenes_train_the_transformer_of_the_recipe():
-    """Table 5.3 trains the recipe's transformer (docs/results.md, "The transformer's start"):
-    with the embedding norm, two-arm scenes no longer need the head to start at scale 5."""
+    """Table 5.3 trains the recipe's transformer, as Tables 5.1 and 5.2 do."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         table = compose("train", overrides=["experiment=table_5_3"])
         plain = compose("train", overrides=["model=transformer"])
     assert table.model.name == "transformer"
-    assert table.model == plain.model
+    assert table.model == plain.model and table.augment == plain.augment
+    assert table.trainer == plain.trainer

@@ -90,7 +90,7 @@ OVERFIT = [
                 "model.batch_size=16",
                 "model.net.hidden=32",
                 "model.net.dense=32",
-                "model.copies=0",  # memorise the scenes as they are, not turned copies
+                "augment.copies=0",  # memorise the scenes as they are, not turned copies
             ],
         ),
         (
@@ -100,7 +100,7 @@ OVERFIT = [
                 "model.lr=0.005",
                 "model.batch_size=2",
                 "model.warmup_epochs=0",
-                "model.copies=0",  # memorise the scenes as they are, not turned copies
+                "augment.copies=0",  # memorise the scenes as they are, not turned copies
             ],
         ),
     ],
@@ -318,12 +318,12 @@ def test_the_long_profile_is_the_default_with_more_epochs():
 
 
 def test_the_transformer_trains_on_scenes_with_keypoints_left_out(make_cfg):
-    """model.remove: every training batch leaves keypoints out through the mask (a fresh draw
+    """augment.remove (the transformer's recipe): every training batch leaves keypoints out through the mask (a fresh draw
     per batch, at least 3 kept); validation and test scenes stay whole. The options that change
     raw positions still refuse a feature model."""
     from structure_learning.training.run import build_datamodule
 
-    dm = build_datamodule(make_cfg("transformer", "model.remove=0.5"))
+    dm = build_datamodule(make_cfg("transformer", "augment.remove=0.5"))
     dm.setup("fit")
     whole = dm.tensors.valid
     kept, total = 0, 0
@@ -335,68 +335,17 @@ def test_the_transformer_trains_on_scenes_with_keypoints_left_out(make_cfg):
     assert 0 < kept < total
     for batch in dm.val_dataloader():
         assert torch.equal(batch["mask"], dm.tensors.valid[batch["episode"]])
-    dm0 = build_datamodule(make_cfg("transformer", "model.remove=0"))
+    dm0 = build_datamodule(make_cfg("transformer", "augment.remove=0"))
     dm0.setup("fit")
     for batch in dm0.train_dataloader():
         assert torch.equal(batch["mask"], dm0.tensors.valid[batch["episode"]])
     for model, option in (
         ("transformer", "augment.noise=0.02"),
+        ("transformer", "augment.merge=0.5"),
         ("lstm_baseline", "augment.remove=0.2"),
     ):
         with pytest.raises(DataError, match="reads features") as err:
             build_datamodule(make_cfg(model, option))
-        assert "\n" not in str(err.value)
-
-
-def test_two_apart_weight_weighs_the_non_links_that_share_a_neighbour():
-    """`+model.two_apart_weight=W` (object level): the loss weight of a non-link whose two
-    keypoints share a linked neighbour is W, every other counted pair's 1; 1 is the plain loss."""
-    from structure_learning.pairs import unordered_pair_mask
-    from structure_learning.training.lightning_module import StructureModule
-
-    tiny = {"hidden": 4, "d_model": 8, "heads": 2, "encoder_layers": 1, "feedforward": 8,
-            "head_dim": 8, "embed": "final"}  # fmt: skip
-    a = torch.zeros(1, 5, 5)
-    for i, j in [(0, 1), (1, 2), (2, 3)]:  # a chain 0-1-2-3; keypoint 4 is padding
-        a[0, i, j] = a[0, j, i] = 1
-    batch = {"adjacency": a, "mask": torch.tensor([[True, True, True, True, False]])}
-    module = StructureModule("transformer", tiny, two_apart_weight=3.0)
-    weight = module._two_apart(batch)
-    m = unordered_pair_mask(batch["mask"])[0]
-    pairs = [(int(i), int(j)) for i, j in zip(*torch.nonzero(m, as_tuple=True))]
-    expect = [3.0 if (i, j) in [(0, 2), (1, 3)] else 1.0 for i, j in pairs]
-    assert weight.tolist() == expect
-    assert StructureModule("transformer", tiny)._two_apart(batch) is None
-
-
-def test_the_transformer_trains_on_merged_scenes(make_cfg):
-    """augment.merge with the transformer: training batches hold 2 K_max slots, some scenes with
-    a second one beside them in the features (none of its pairs linked to the first); validation
-    and test scenes stay single; a short run trains and tests."""
-    from structure_learning.training.run import build_datamodule
-
-    dm = build_datamodule(make_cfg("transformer", "augment.merge=1.0"))
-    dm.setup("fit")
-    k = dm.k_max
-    merged = 0
-    for batch in dm.train_dataloader():
-        assert batch["xy"].shape[1] == 2 * k and batch["adjacency"].shape[1:] == (2 * k, 2 * k)
-        assert "keypoints" not in batch  # the raw keypoints were not merged: not served
-        assert not batch["adjacency"][:, :k, k:].any()
-        merged += int(batch["mask"][:, k:].any(1).sum())
-    assert merged > 0
-    for batch in dm.val_dataloader():
-        assert batch["xy"].shape[1] == k
-    cfg = make_cfg("transformer", "augment.merge=0.5", "trainer.max_epochs=1")
-    metrics, _ = train(cfg)
-    assert 0.0 <= metrics["test"]["f1"] <= 1.0
-    # index embeddings need an index for every keypoint of a training scene, merged or not
-    for option, largest in (("model.net.positions=2", k), ("augment.merge=0.5", 2 * k)):
-        extra = (
-            [option] if option.startswith("model") else ["model.net.positions=" + str(k), option]
-        )
-        with pytest.raises(DataError, match=f"hold up to {largest} keypoints") as err:
-            train(make_cfg("transformer", *extra, "trainer.max_epochs=1", out="pos"))
         assert "\n" not in str(err.value)
 
 
@@ -412,70 +361,36 @@ def test_a_model_reads_the_features_its_config_names(make_cfg):
     assert "\n" not in str(err.value)
 
 
-def test_a_net_key_added_at_its_old_value_keeps_the_config_id():
-    """model.net.slot_order, nearest and context_frame came after the lstm_context runs of
-    docs/results.md: at their old values (index, 0, scene) a config has the id it had without
-    the keys, and session 14's runs (nearest, 4) keep theirs without context_frame; the
-    default now (nearest, 4, pair) has another."""
-    from structure_learning.training.runs import config_id
-
-    def without(cfg, *keys):
-        old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
-        for key in keys:
-            del old.model.net[key]
-        return old
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        now = compose("train", overrides=["model=lstm_context"])
-        first = compose(
-            "train",
-            overrides=["model=lstm_context", "model.net.slot_order=index", "model.net.nearest=0",
-                       "model.net.context_frame=scene"],
-        )  # fmt: skip
-        session14 = compose(
-            "train", overrides=["model=lstm_context", "model.net.context_frame=scene"]
-        )
-    net = now.model.net
-    assert (net.slot_order, net.nearest, net.context_frame) == ("nearest", 4, "pair")
-    assert config_id(first) == config_id(without(first, "slot_order", "nearest", "context_frame"))
-    assert config_id(session14) == config_id(without(session14, "context_frame"))
-    assert len({config_id(now), config_id(first), config_id(session14)}) == 3
-
-
-def test_the_transformers_added_net_keys_keep_its_config_id():
-    """model.net.norm_first and positions (session 16) at their defaults leave the
-    transformer's runs of before with their ids; the keypoint-order ablation gets its own."""
+def test_the_config_id_is_a_hash_of_the_resolved_config():
+    """Any setting that changes what a run computes changes the id; the seed, paths, hydra,
+    resume and an evaluated checkpoint do not."""
     from structure_learning.training.runs import config_id
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        now = compose("train", overrides=["model=transformer"])
-        ordered = compose("train", overrides=["model=transformer", "model.net.positions=32"])
-    old = OmegaConf.create(OmegaConf.to_container(now, resolve=False))
-    del old.model.net["norm_first"], old.model.net["positions"]
-    assert (now.model.net.norm_first, now.model.net.positions) == (True, 0)
-    assert config_id(now) == config_id(old)
-    assert config_id(ordered) != config_id(now)
+        ids = {
+            o: config_id(compose("train", overrides=["model=lstm_context", *o]))
+            for o in [(), ("model.net.nearest=3",), ("augment.copies=0",), ("trainer=default",),
+                      ("features.stride=4",), ("seed=3",), ("paths.data_dir=/elsewhere",),
+                      ("resume=true",), ("checkpoint=/a/run",)]
+        }  # fmt: skip
+    same = {ids[o] for o in ids if not o or o[0].split("=")[0] in ("seed", "paths.data_dir",
+                                                                   "resume", "checkpoint")}  # fmt: skip
+    assert len(same) == 1
+    changed = [ids[o] for o in ids if ids[o] not in same]
+    assert len(set(changed)) == 4
 
 
-def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(make_cfg, tmp_path):
-    common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
-    fixed, _ = train(make_cfg("lstm_baseline", *common, out="fixed"))
-    fitted, objects = train(
-        make_cfg("lstm_baseline", *common[:-1], "model.threshold=val", "logger=csv", out="val")
-    )
-    cut = fitted["val_threshold"]["threshold"]
-    assert fixed["threshold"] == 0.5 and fitted["threshold"] == cut
-    # the same weights (the cut is fitted after training): both rules on both runs agree
-    assert fitted["history"] == fixed["history"]
-    assert fitted["val_threshold"] == fixed["val_threshold"]
-    assert fitted["val_threshold"]["test_at_fixed"] == {
+def test_val_threshold_reports_the_test_part_at_the_validation_parts_best_cut(make_cfg, tmp_path):
+    fixed, objects = train(make_cfg("lstm_baseline", "data=seen", "trainer.max_epochs=3"))
+    cut = fixed["val_threshold"]["threshold"]
+    assert fixed["threshold"] == 0.5
+    assert fixed["val_threshold"]["test_at_fixed"] == {
         k: fixed["test"][k] for k in ("precision", "recall", "f1")
     }
-    assert fitted["test"]["f1"] == fitted["val_threshold"]["test"]["f1"]
     # the validation pass is not logged as a test: the one test row is the test part's
     import csv
 
-    (log,) = (tmp_path / "val").rglob("metrics.csv")
+    (log,) = (tmp_path / "run").rglob("metrics.csv")
     tests = [r for r in csv.DictReader(log.open()) if r.get("test_f1")]
     assert len(tests) == 1
     assert float(tests[0]["test_f1"]) == pytest.approx(fixed["test"]["f1"], abs=1e-6)
@@ -486,13 +401,6 @@ def test_threshold_val_reports_the_test_part_at_the_validation_parts_best_cut(ma
     n_kp = dm.episodes.arrays["n_keypoints"][val].astype(np.int64)
     probs = module.test_probabilities(val, dm.k_max, n_kp)
     adjacency = dm.episodes.arrays["adjacency"][val]
-    assert (cut, fitted["val_threshold"]["val_f1"]) == M.f1_best_threshold(probs, adjacency, n_kp)
-    with h5py.File(tmp_path / "val" / "predictions.h5") as f:
-        assert f.attrs["threshold"] == cut
-    # an exported file of the run says which cut its numbers used
-    from structure_learning.inference.packaged import export_run, load_packaged
-
-    out, _ = export_run(tmp_path / "val", tmp_path / "val.pt")
-    assert load_packaged(out).card["threshold"] == cut
-    with pytest.raises(DataError, match="model.threshold must be a probability or 'val'"):
-        train(make_cfg("lstm_baseline", *common, "model.threshold=half", out="bad"))
+    assert (cut, fixed["val_threshold"]["val_f1"]) == M.f1_best_threshold(probs, adjacency, n_kp)
+    with pytest.raises(DataError, match="model.threshold must be a probability, not 'half'"):
+        train(make_cfg("lstm_baseline", "model.threshold=half", out="bad"))
