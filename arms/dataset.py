@@ -23,6 +23,8 @@ import numpy as np
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+from arms import body_episodes
+from arms.bodies import BODY_FAMILIES, BODY_LINK_TYPES, DEFAULT_SIZES
 from arms.build import BASE_JOINTS
 from arms.camera import VIEW_FIELDS
 from arms.episodes import Episode, Settings, Task, generate, parse_substructure, scene_names
@@ -40,6 +42,8 @@ from arms.schema import SPLIT_PARTS, Episodes, read_episodes, write_episodes
 
 # how an arm's sizes are drawn: for every episode, or once per family and sub-structure
 DIMENSIONS = ("episode", "substructure")
+#: the shortest episode of bodies (T / fps): a slow gait's cycle is about 2 s
+BODY_MIN_SECONDS = 2.0
 
 #: config keys that change how a file is made, never what is in it
 RUN_KEYS = (
@@ -155,13 +159,105 @@ def validate(cfg) -> None:
     if not ds["families"]:
         raise UserError("dataset.families is empty")
     for f in ds["families"]:
-        if f not in REGISTRY:
+        if f not in REGISTRY and f not in BODY_FAMILIES:
             raise UserError(f"unknown family '{f}' in dataset.families; `python -m arms list`")
-    if len({get_family(f).spatial for f in ds["families"]}) > 1:
+    for f in ds.get("unseen_test_families") or []:
+        if f not in ds["families"]:
+            raise UserError(f"dataset.unseen_test_families: '{f}' is not in dataset.families")
+    if any(f in BODY_FAMILIES for f in ds["families"]):
+        _validate_bodies(cfg)
+    elif len({get_family(f).spatial for f in ds["families"]}) > 1:
         raise UserError("dataset.families mixes planar and spatial families; use one kind per file")
     if cfg.get("shard") is not None:
         parse_shard(cfg["shard"])
     camera_ranges(cfg)
+
+
+def _validate_bodies(cfg) -> None:
+    """Bodies (arms.bodies): one per episode, rigid, posed by their gait; the arms' options
+    that have no meaning for them are refused rather than ignored."""
+    ds = cfg["dataset"]
+    if not all(f in BODY_FAMILIES for f in ds["families"]):
+        raise UserError(
+            f"dataset.families mixes bodies ({', '.join(BODY_FAMILIES)}) and arms; "
+            "use one kind per file"
+        )
+    seconds = int(cfg["T"]) / float(cfg["fps"])
+    if seconds < BODY_MIN_SECONDS:
+        raise UserError(
+            f"T={cfg['T']} at fps={cfg['fps']} is {seconds:.2f} s; a body's gait needs at least "
+            f"{BODY_MIN_SECONDS:g} s"
+        )
+    if ds["kinematics"] != "fixed":
+        raise UserError(f"dataset.kinematics={ds['kinematics']}: bodies are rigid; use fixed")
+    if int(ds["n_objects"]) != 1:
+        raise UserError(f"dataset.n_objects={ds['n_objects']}: an episode holds one body; use 1")
+    if bool(cfg.get("free_base", False)):
+        raise UserError("free_base=true: a body's root is always free; leave it false")
+    if str(cfg.get("drive", "track")) != "track":
+        raise UserError(f"drive={cfg['drive']}: bodies follow their gait; leave drive at track")
+    if str(cfg.get("dimensions", "episode")) != "episode":
+        raise UserError(f"dimensions={cfg['dimensions']}: bodies draw their sizes per episode")
+    if cfg.get("max_joint_range") is not None:
+        raise UserError("max_joint_range: bodies take no upper limit; leave it null")
+    _body_sizes(cfg)
+    jitter = float(ds.get("proportions", 0.1))
+    if not 0 <= jitter < 0.5:
+        raise UserError(f"dataset.proportions={jitter}: use a fraction in [0, 0.5)")
+    reach = float(ds.get("reach_probability", 0.5))
+    if not 0 <= reach <= 1:
+        raise UserError(f"dataset.reach_probability={reach}: use a probability in [0, 1]")
+
+
+def _body_sizes(cfg) -> tuple[tuple[str, tuple[float, float]], ...]:
+    """`dataset.sizes`: {family: [low, high]} (m), the defaults where a family has none."""
+    given = cfg["dataset"].get("sizes") or {}
+    sizes = dict(DEFAULT_SIZES)
+    for name, r in given.items():
+        if name not in BODY_FAMILIES:
+            raise UserError(f"dataset.sizes.{name}: not a body family ({', '.join(BODY_FAMILIES)})")
+        try:
+            lo, hi = (float(x) for x in r)
+        except (TypeError, ValueError):
+            raise UserError(f"dataset.sizes.{name}={r}; give a range [low, high] in m") from None
+        if not 0 < lo <= hi:
+            raise UserError(f"dataset.sizes.{name}=[{lo}, {hi}]: need 0 < low <= high")
+        sizes[name] = (lo, hi)
+    return tuple(sizes.items())
+
+
+def is_bodies(cfg) -> bool:
+    """Whether the config's families are bodies (arms.bodies) rather than arms."""
+    return any(f in BODY_FAMILIES for f in cfg["dataset"]["families"])
+
+
+def body_settings(cfg) -> body_episodes.BodySettings:
+    ds = cfg["dataset"]
+    return body_episodes.BodySettings(
+        T=int(cfg["T"]),
+        fps=float(cfg["fps"]),
+        sizes=_body_sizes(cfg),
+        proportions=float(ds.get("proportions", 0.1)),
+        reach_probability=float(ds.get("reach_probability", 0.5)),
+        min_joint_range=float(cfg["min_joint_range"]),
+        motion_scale=float(cfg.get("motion_scale", 1.0)),
+        start_yaw=None if cfg.get("start_yaw") is None else float(cfg["start_yaw"]),
+        permute=bool(cfg["permute"]),
+        camera=camera_ranges(cfg),
+    )
+
+
+def _substructures(family: str) -> tuple[str, ...]:
+    if family in BODY_FAMILIES:
+        return BODY_FAMILIES[family].substructures
+    return get_family(family).end_effectors
+
+
+def _generate(tasks: list[Task], st, batch: int = 100) -> list[Episode]:
+    """Episodes of arms (`Settings`) or of bodies (`BodySettings`)."""
+    if isinstance(st, body_episodes.BodySettings):
+        return body_episodes.generate(tasks, st)
+    return generate(tasks, st, batch=batch)
 
 
 def camera_ranges(cfg) -> tuple[tuple[float, float], ...] | None:
@@ -238,9 +334,11 @@ def _base_motion(cfg) -> tuple[float, float]:
     return float(bm.get("amplitude", 0.3)), float(bm.get("yaw", 0.5))
 
 
-def settings(cfg) -> Settings:
+def settings(cfg) -> Settings | body_episodes.BodySettings:
     ds = cfg["dataset"]
     register_extra_families(cfg)
+    if is_bodies(cfg):
+        return body_settings(cfg)
     dyn = ds["kinematics"] == "dynamic"
     free = bool(cfg.get("free_base", False))
     nv, nz, ns = pad_sizes(list(ds["families"]), dyn)
@@ -295,7 +393,7 @@ def _dimensions_seed(cfg) -> int | None:
 
 def is_spatial(cfg) -> bool:
     """Whether the config's families are spatial (3-D) arms."""
-    return any(get_family(f).spatial for f in cfg["dataset"]["families"])
+    return any(f in BODY_FAMILIES or get_family(f).spatial for f in cfg["dataset"]["families"])
 
 
 def pad_sizes(families: list[str], dynamic: bool) -> tuple[int, int, int]:
@@ -322,10 +420,16 @@ def _tag(name: str) -> int:
 
 
 def groups(cfg) -> tuple[list[str], list[str]]:
-    """(train families, test families) of the 'unseen' split."""
+    """(train families, test families) of the 'unseen' split: the families named in
+    `unseen_test_families` and those of `unseen_test_links` links test."""
     test_links = set(int(x) for x in cfg["dataset"].get("unseen_test_links") or [])
+    named = set(cfg["dataset"].get("unseen_test_families") or [])
     fams = list(cfg["dataset"]["families"])
-    test = [f for f in fams if get_family(f).n_links in test_links]
+    test = [
+        f
+        for f in fams
+        if f in named or (f not in BODY_FAMILIES and get_family(f).n_links in test_links)
+    ]
     return [f for f in fams if f not in test], test
 
 
@@ -338,7 +442,7 @@ def plan(cfg) -> list[Task]:
     train_f, test_f = groups(cfg)
     scenes = []
     for f in ds["families"]:
-        ees = get_family(f).end_effectors
+        ees = _substructures(f)
         group = test_f if f in test_f else train_f
         for m in range(E):
             arms = [(f, ees[m % len(ees)])]
@@ -361,6 +465,9 @@ def plan_sizes(tasks: list[Task]) -> tuple[int, int]:
     for t in tasks:
         kk = ee = 0
         for arm in t.arms:
+            if arm not in cache and arm[0] in BODY_FAMILIES:  # a tree: links = keypoints - 1
+                n = BODY_FAMILIES[arm[0]].n_keypoints(arm[1])
+                cache[arm] = (n, n - 1)
             if arm not in cache:
                 fam = get_family(arm[0])
                 bp = blueprint(fam, arm[1], draw_dimensions(fam, rng, 0.2, 0.4))
@@ -493,6 +600,11 @@ def file_attrs(cfg) -> dict[str, str]:
     ds = cfg["dataset"]
     fams = {}
     for f in ds["families"]:
+        if f in BODY_FAMILIES:  # links = keypoints - 1; a tree's counts are its largest
+            body = BODY_FAMILIES[f]
+            keypoints = {s: body.n_keypoints(s) for s in body.substructures}
+            fams[f] = {"n_links": max(keypoints.values()) - 1, "keypoints": keypoints}
+            continue
         fam = get_family(f)
         fams[f] = {
             "n_links": fam.n_links,
@@ -503,7 +615,7 @@ def file_attrs(cfg) -> dict[str, str]:
         "versions": yaml.safe_dump(versions(), sort_keys=True),
         "families": yaml.safe_dump(fams, sort_keys=True),
         "setting": str(ds["name"]),
-        "link_types": yaml.safe_dump(list(LINK_TYPES)),
+        "link_types": yaml.safe_dump(list(BODY_LINK_TYPES if is_bodies(cfg) else LINK_TYPES)),
         "fps": float(cfg["fps"]),
         # coordinates per keypoint in `keypoints`: a camera's image has 2
         "dim": 3 if is_spatial(cfg) and camera_ranges(cfg) is None else 2,
@@ -531,7 +643,8 @@ class _Job:
 def _run_job(job: _Job) -> dict[str, np.ndarray]:
     for name, fam in job.families.items():
         REGISTRY.setdefault(name, fam)
-    return pack(generate(job.tasks, job.settings, batch=job.batch), job.K, job.E, job.settings.T)
+    episodes = _generate(job.tasks, job.settings, batch=job.batch)
+    return pack(episodes, job.K, job.E, job.settings.T)
 
 
 def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -753,4 +866,4 @@ def regenerate(path: str | os.PathLike, index: int) -> Episode:
     arms = parse_substructure(str(ep["structure"][index]), str(ep["substructure"][index]))
     task = Task(index, arms, int(ep["seed"][index]))
     assert scene_names(arms) == (ep["structure"][index], ep["substructure"][index])
-    return generate([task], settings(cfg))[0]
+    return _generate([task], settings(cfg))[0]

@@ -1,0 +1,24 @@
+# The 'bodies' setting: one walking body per episode (arms/bodies.py, body_motion.py,
+# body_episodes.py): people, four-legged animals and random trees between them, a free root,
+# ball and hinge joints, keypoints at the joints (x-y-z; with camera=tilted one camera's image).
+name: bodies
+kinematics: fixed  # bodies are rigid segments (dynamic is refused)
+n_objects: 1  # one body per episode (more are refused)
+# human (sub-structures spine, toes), quadruped (tailless, tail), tree (two_legs, four_legs,
+# six_legs); the sub-structures take turns within a family
+families: [human, quadruped, tree]
+extra_families: {}
+episodes_per_structure: 334  # 1002 episodes
+unseen_test_links: []
+# split 'unseen' tests on these families and trains on the rest: a body plan never seen
+unseen_test_families: [quadruped]
+seen_test_per_structure: 40  # split 'seen': test episodes per family (12 %)
+val_fraction: 0.1  # validation share carved from train (per family)
+# every ball and hinge turns at least this much in an episode (rad); the arms' default is 0.3
+min_joint_range: 0.15
+sizes:  # m, uniform: a person's height, an animal's shoulder height, a tree's leg length
+  human: [1.5, 1.95]
+  quadruped: [0.3, 1.5]
+  tree: [0.3, 1.2]
+proportions: 0.1  # every segment length times 1 +- this (both sides alike)
+reach_probability: 0.5  # share of people whose hand reaches for targets (inverse kinematics)
