@@ -133,6 +133,17 @@ def _down(length: float, pitch: float) -> tuple[float, float, float]:
     return (length * math.sin(pitch), 0.0, -length * math.cos(pitch))
 
 
+def _back(length: float, droop: float) -> tuple[float, float, float]:
+    """A vector of `length` pointing backward (-x), `droop` rad below the horizontal."""
+    return (-length * math.cos(droop), 0.0, -length * math.sin(droop))
+
+
+def _pitched(v, angle: float) -> tuple[float, float, float]:
+    """`v` turned by `angle` rad about y (in the x-z plane; + turns x toward -z)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return (c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2])
+
+
 def _bend_axis(pitch: float, parent_pitch: float) -> tuple[float, float, float]:
     """The hinge axis about which a positive angle bends a zig-zag leg further (folds it)."""
     # turning about +y swings a downward segment backward (its pitch falls)
@@ -162,6 +173,8 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
     neck, head = part(0.06), part(0.1)
     upper, fore = part(0.186), part(0.146)
     spine_at = rng.uniform(0.35, 0.5)  # of the torso, pelvis to spine joint
+    # the lumbar curve: the spine joint lies behind the pelvis-thorax line (bent 0.15-0.3 rad)
+    lordosis = rng.uniform(0.035, 0.07) * torso
     segs = [Segment("pelvis", None, (0.0, 0.0, 0.0), "free", "root", "trunk", site="pelvis")]
     for side, y in SIDES:
         segs.append(
@@ -186,9 +199,9 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
                             ends={"thorax": (0.0, 0.0, torso)}, anchor="thorax"))  # fmt: skip
         top = torso
     else:
-        segs.append(Segment("abdomen", "pelvis", (0.0, 0.0, spine_at * torso), "ball", "trunk",
-                            "trunk", site="spine"))  # fmt: skip
-        segs.append(Segment("chest", "abdomen", (0.0, 0.0, (1 - spine_at) * torso), "ball",
+        segs.append(Segment("abdomen", "pelvis", (-lordosis, 0.0, spine_at * torso), "ball",
+                            "trunk", "trunk", site="spine"))  # fmt: skip
+        segs.append(Segment("chest", "abdomen", (lordosis, 0.0, (1 - spine_at) * torso), "ball",
                             "trunk", "trunk", site="thorax", level=1))  # fmt: skip
         top = 0.0
     segs.append(Segment("head", "chest", (0.0, 0.0, top + neck), "ball", "neck", "head",
@@ -263,13 +276,12 @@ def _quadruped(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyP
     )  # fmt: skip
     if sub == "tail":
         droop = rng.uniform(0.3, 1.0)
+        curl = droop + rng.uniform(0.25, 0.6)  # a tail hangs lower toward its tip
         t1, t2 = part(0.3), part(0.3)
-        back = (-math.cos(droop), 0.0, -math.sin(droop))
         segs.append(Segment("tail1", "pelvis", (-0.06 * trunk, 0.0, 0.02 * Hs), "ball", "tail",
                             "tail", site="tail_base"))  # fmt: skip
-        segs.append(Segment("tail2", "tail1", tuple(t1 * c for c in back), "ball", "tail",
-                            "tail", level=1, site="tail_mid",
-                            ends={"tail_tip": tuple(t2 * c for c in back)}))  # fmt: skip
+        segs.append(Segment("tail2", "tail1", _back(t1, droop), "ball", "tail", "tail", level=1,
+                            site="tail_mid", ends={"tail_tip": _back(t2, curl)}))  # fmt: skip
     return _plan("quadruped", sub, segs, hind_h)
 
 
@@ -315,10 +327,13 @@ def _tree_draw(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyP
         else np.array([math.cos(tilt), 0.0, math.sin(tilt)])
     )
     segs = [Segment("t0", None, (0.0, 0.0, 0.0), "free", "root", "trunk", site="t0")]
+    # a trunk bent a little at each joint (a straight one would hide its joints' turns)
+    bends = rng.uniform(0.15, 0.35, size=n_t) * np.where(rng.random(n_t) < 0.5, -1.0, 1.0)
+    vecs = [_pitched(direction * lengths[i], bends[i]) for i in range(n_t)]
     for i in range(1, n_t + 1):
-        segs.append(Segment(f"t{i}", f"t{i - 1}", tuple(direction * lengths[i - 1]), "ball",
-                            "trunk", "trunk", level=i - 1, site=f"t{i}"))  # fmt: skip
-    at = np.vstack([np.zeros(3), np.cumsum(direction[None] * lengths[:, None], axis=0)])
+        segs.append(Segment(f"t{i}", f"t{i - 1}", vecs[i - 1], "ball", "trunk", "trunk",
+                            level=i - 1, site=f"t{i}"))  # fmt: skip
+    at = np.vstack([np.zeros(3), np.cumsum(np.asarray(vecs), axis=0)])
     half_w = L * rng.uniform(0.12, 0.3)
     drop = L * rng.uniform(0.02, 0.1)
     # leg pairs along the trunk (two on one segment stand apart along it)
@@ -368,8 +383,10 @@ def _tree_draw(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyP
                 up = rng.uniform(1.2, 1.5) if upright else rng.uniform(0.3, 1.0)
                 step = L * rng.uniform(0.15, 0.35)
                 vec = (step * math.cos(up), 0.0, step * math.sin(up))
-                pos = tuple(direction * L * rng.uniform(0.1, 0.3))
-                segs += _straight("neck", top, pos, vec, n, "neck", "head", "head")
+                # off the trunk's axis: above its front end, or in front of its top
+                off = rng.uniform(0.2, 0.5) if upright else -rng.uniform(0.4, 0.9)
+                pos = _pitched(direction * L * rng.uniform(0.1, 0.3), off)
+                segs += _curved(rng, "neck", top, pos, vec, n, "neck", "head", "head")
                 n_kp += n + 1
         elif extra == "tail" and rng.random() < 0.5:
             n = int(rng.integers(1, 4))
@@ -378,7 +395,7 @@ def _tree_draw(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyP
                 step = L * rng.uniform(0.15, 0.35)
                 vec = (-step * math.cos(droop), 0.0, -step * math.sin(droop))
                 pos = tuple(-direction * L * rng.uniform(0.05, 0.15))
-                segs += _straight("tail", "t0", pos, vec, n, "tail", "tail", "tail_tip")
+                segs += _curved(rng, "tail", "t0", pos, vec, n, "tail", "tail", "tail_tip")
                 n_kp += n + 1
     return _plan("tree", sub, segs, float(np.mean([z - ground for z in hip_z])))
 
@@ -404,14 +421,17 @@ def _chain(prefix, parent, pos, lengths, balls, role, kind, limb, end) -> list[S
     return segs
 
 
-def _straight(prefix, parent, pos, vec, n, role, kind, end) -> list[Segment]:
-    """A chain of `n` ball-jointed segments along `vec` each (a neck, a tail)."""
-    segs = []
+def _curved(rng, prefix, parent, pos, vec, n, role, kind, end) -> list[Segment]:
+    """A chain of `n` ball-jointed segments (a neck, a tail): the first along `vec`, each next
+    one turned 0.2-0.5 rad further the same way, so the chain curves."""
+    segs, sign, at = [], 1.0 if rng.random() < 0.5 else -1.0, pos
     for k in range(n):
         name = f"{prefix}_{k}"
-        segs.append(Segment(name, parent if k == 0 else segs[-1].name, pos if k == 0 else vec,
-                            "ball", role, kind, level=k, site=name))  # fmt: skip
-    segs[-1].ends = {end: vec}
+        segs.append(Segment(name, parent if k == 0 else segs[-1].name, tuple(at), "ball", role,
+                            kind, level=k, site=name))  # fmt: skip
+        at = vec
+        vec = _pitched(vec, sign * rng.uniform(0.2, 0.5))
+    segs[-1].ends = {end: at}
     return segs
 
 

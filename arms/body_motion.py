@@ -264,9 +264,9 @@ def draw_motion(
         side = 1.0 if "l" in s.limb else -1.0  # limbs are named l, r, lh, rf, 0l, ...
         if s.role == "trunk":
             q = ball(
-                u(-0.05, 0.15) + scale * (u(0.02, 0.06) * np.sin(2 * main + u(0, 6.3))
-                                          + _wave(rng, t, (0.03, 0.1))),
-                scale * u(0.03, 0.08) * np.sin(main + u(0, 6.3)),
+                u(-0.05, 0.15) + scale * (u(0.03, 0.08) * np.sin(2 * main + u(0, 6.3))
+                                          + _wave(rng, t, (0.05, 0.12))),
+                scale * (u(0.04, 0.1) * np.sin(main + u(0, 6.3)) + _wave(rng, t, (0.02, 0.06))),
                 scale * (u(0.06, 0.15) * np.sin(main + math.pi + u(-0.3, 0.3))
                          + _wave(rng, t, (0.03, 0.1))),
             )  # fmt: skip
