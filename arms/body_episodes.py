@@ -58,6 +58,7 @@ class BodyRun:
     model: mujoco.MjModel
     qpos: np.ndarray  # [T, nq]
     keypoints: np.ndarray  # [T, K, 3] world (m)
+    contacts: np.ndarray  # [T, C, 3] world (m): the points of the feet (plan.contacts)
     joint_range: dict[str, float]  # joint (segment) -> range over the episode (rad)
     travel: float  # m, from the root's start to its end
     turn: float  # rad, range of the root's heading
@@ -107,10 +108,11 @@ def walk(contacts: np.ndarray, limbs: list[str], stance: dict[str, np.ndarray], 
 def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) -> BodyRun:
     """Draw a body and its motion from `rng` and pose it over the episode."""
     plan = draw_plan(family, sub, rng, st.size(family), st.proportions)
+    start = rng.uniform(-0.2, 0.2, size=2)
+    # the reach is the motion's last draw: a run without it differs in the reaching arm only
     motion = draw_motion(
         plan, rng, st.T, st.fps, st.motion_scale, st.start_yaw, st.reach_probability
     )
-    start = rng.uniform(-0.2, 0.2, size=2)
     m = compile_body(plan)
     d = mujoco.MjData(m)
     qpos = np.tile(m.qpos0, (st.T, 1))
@@ -149,6 +151,7 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
     root = walk(X[:, contact_ids], [limb for _, limb in plan.contacts], motion.stance, start)
     qpos[:, root_adr : root_adr + 3] = root
     keypoints = X[:, kp_ids] + root[:, None, :]
+    contacts = X[:, contact_ids] + root[:, None, :]
     ik_error = 0.0
     if carrier is not None:
         side, targets = motion.reach
@@ -167,6 +170,7 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
         model=m,
         qpos=qpos,
         keypoints=keypoints,
+        contacts=contacts,
         joint_range=ranges,
         travel=float(np.linalg.norm(root[-1, :2] - root[0, :2])),
         turn=float(np.ptp(motion.yaw)),
@@ -204,7 +208,7 @@ def _episode(task: Task, run: BodyRun, st: BodySettings, attempts: int) -> Episo
         ik_error=run.ik_error,
         loop_residual=0.0,
         joint_range_min=min(run.joint_range.values()),
-        attempts=attempts + 1,
+        attempts=attempts,
         keypoints_world=None if view is None else world,
         camera=view,
         camera_centre=centre,
@@ -212,20 +216,25 @@ def _episode(task: Task, run: BodyRun, st: BodySettings, attempts: int) -> Episo
     )
 
 
+def accepted_run(family: str, sub: str, seed: int, st: BodySettings) -> tuple[BodyRun, int]:
+    """The first run drawn from `seed` that passes its checks, and the attempts it took."""
+    rng = np.random.default_rng(seed)
+    for attempt in range(st.max_attempts):
+        run = simulate(family, sub, rng, st)
+        if run.ok(st):
+            return run, attempt + 1
+    raise RuntimeError(
+        f"a {family}/{sub} body (seed {seed}) failed its checks {st.max_attempts} times; "
+        "lower min_joint_range"
+    )
+
+
 def make_episode(task: Task, st: BodySettings) -> Episode:
     """The episode of `task`; an attempt that fails a check is drawn again from its stream."""
     if len(task.arms) != 1:
         raise ValueError("a body episode holds one body")
-    family, sub = task.arms[0]
-    rng = np.random.default_rng(task.seed)
-    for attempt in range(st.max_attempts):
-        run = simulate(family, sub, rng, st)
-        if run.ok(st):
-            return _episode(task, run, st, attempt)
-    raise RuntimeError(
-        f"episode {task.index} ({family}/{sub}) failed its checks {st.max_attempts} times; "
-        "lower min_joint_range"
-    )
+    run, attempts = accepted_run(*task.arms[0], task.seed, st)
+    return _episode(task, run, st, attempts)
 
 
 def generate(tasks: list[Task], st: BodySettings, batch: int | None = None) -> list[Episode]:

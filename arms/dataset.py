@@ -161,13 +161,13 @@ def validate(cfg) -> None:
     for f in ds["families"]:
         if f not in REGISTRY and f not in BODY_FAMILIES:
             raise UserError(f"unknown family '{f}' in dataset.families; `python -m arms list`")
-    for f in ds.get("unseen_test_families") or []:
-        if f not in ds["families"]:
-            raise UserError(f"dataset.unseen_test_families: '{f}' is not in dataset.families")
     if any(f in BODY_FAMILIES for f in ds["families"]):
         _validate_bodies(cfg)
     elif len({get_family(f).spatial for f in ds["families"]}) > 1:
         raise UserError("dataset.families mixes planar and spatial families; use one kind per file")
+    for f in ds.get("unseen_test_families") or []:
+        if f not in ds["families"]:
+            raise UserError(f"dataset.unseen_test_families: '{f}' is not in dataset.families")
     if cfg.get("shard") is not None:
         parse_shard(cfg["shard"])
     camera_ranges(cfg)
