@@ -1,0 +1,293 @@
+"""Bodies (dataset=bodies): people, four-legged animals and random trees that walk."""
+
+from __future__ import annotations
+
+import sys
+
+import mujoco
+import networkx as nx
+import numpy as np
+import pytest
+import yaml
+from helpers.arms import file_hash, make
+
+from arms.bodies import (
+    BODY_FAMILIES,
+    BODY_LINK_TYPES,
+    DEFAULT_SIZES,
+    TREE_LEGS,
+    TREE_MAX_KEYPOINTS,
+    body_spec,
+    draw_plan,
+)
+from arms.body_episodes import BodySettings, accepted_run
+from arms.body_motion import ball_range, quat_from_matrix, quat_mul
+from arms.camera import CameraView, project
+from arms.dataset import merge, regenerate
+from arms.graphs import isomorphic
+from arms.schema import read_episodes
+
+# 2 s (a body's shortest episode), every sub-structure of the trees: 9 episodes
+BODIES = ["dataset=bodies", "T=100", "episodes_per_structure=3"]
+SUBS = [(f, s) for f, fam in BODY_FAMILIES.items() for s in fam.substructures]
+ST = BodySettings()
+
+HUMAN_LINKS = {
+    "toes": {("pelvis", "thorax"), ("thorax", "neck"), ("neck", "head")}
+    | {(a + s, b + s) for s in ("_l", "_r") for a, b in
+       [("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"), ("shoulder", "elbow"),
+        ("elbow", "wrist")]}
+    | {(p, c + s) for s in ("_l", "_r") for p, c in [("pelvis", "hip"), ("thorax", "shoulder")]},
+}  # fmt: skip
+HUMAN_LINKS["spine"] = HUMAN_LINKS["toes"] - {
+    ("pelvis", "thorax"),
+    ("ankle_l", "toe_l"),
+    ("ankle_r", "toe_r"),
+} | {("pelvis", "spine"), ("spine", "thorax")}
+
+
+def named_links(plan) -> set[frozenset[str]]:
+    return {frozenset((plan.keypoints[i], plan.keypoints[j])) for i, j in plan.edges}
+
+
+@pytest.mark.parametrize("sub,k", [("spine", 17), ("toes", 18)])
+def test_a_person_is_the_tree_of_its_joints(sub, k):
+    plan = draw_plan("human", sub, np.random.default_rng(3), DEFAULT_SIZES["human"], 0.1)
+    assert len(plan.keypoints) == k and len(plan.edges) == k - 1
+    g = nx.Graph([(plan.keypoints[i], plan.keypoints[j]) for i, j in plan.edges])
+    assert nx.is_tree(g) and g.number_of_nodes() == k
+    assert named_links(plan) == {frozenset(e) for e in HUMAN_LINKS[sub]}
+    deg = dict(g.degree)
+    assert deg["pelvis"] == 3 and deg["thorax"] == 4  # hips and trunk; neck and shoulders
+    leaves = {n for n, d in deg.items() if d == 1}
+    ends = "toe" if sub == "toes" else "ankle"
+    assert leaves == {"head", "wrist_l", "wrist_r", f"{ends}_l", f"{ends}_r"}
+    assert all(d == 2 for n, d in deg.items() if n not in leaves | {"pelvis", "thorax"})
+    # sites on one rigid body that are not parent and child are no link
+    links = named_links(plan)
+    assert frozenset(("hip_l", "hip_r")) not in links
+    assert frozenset(("shoulder_l", "shoulder_r")) not in links
+
+
+def test_a_persons_model_has_a_free_root_balls_and_hinges():
+    plan = draw_plan("human", "toes", np.random.default_rng(0), DEFAULT_SIZES["human"], 0.1)
+    m = body_spec(plan).compile()
+    kinds = [int(t) for t in m.jnt_type]
+    assert kinds.count(mujoco.mjtJoint.mjJNT_FREE) == 1 and kinds[0] == mujoco.mjtJoint.mjJNT_FREE
+    assert kinds.count(mujoco.mjtJoint.mjJNT_BALL) == 6  # hips, waist, neck, shoulders
+    assert kinds.count(mujoco.mjtJoint.mjJNT_HINGE) == 6  # knees, ankles, elbows
+    hinge = {
+        mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+        for j in range(m.njnt)
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+    }
+    assert hinge == {f"{p}_{s}" for p in ("shin", "foot", "fore") for s in "lr"}
+
+
+def test_animals_and_trees_have_their_own_graphs():
+    rng = np.random.default_rng(5)
+    named = {
+        (f, s): draw_plan(f, s, rng, DEFAULT_SIZES[f], 0.1)
+        for f in ("human", "quadruped")
+        for s in BODY_FAMILIES[f].substructures
+    }
+    assert len(named["quadruped", "tailless"].keypoints) == 20
+    assert len(named["quadruped", "tail"].keypoints) == 23
+    for sub, legs in TREE_LEGS.items():
+        for _ in range(150):
+            plan = draw_plan("tree", sub, rng, DEFAULT_SIZES["tree"], 0.1)
+            k = len(plan.keypoints)
+            assert k <= TREE_MAX_KEYPOINTS and len(plan.edges) == k - 1
+            assert nx.is_tree(nx.Graph(plan.edges))
+            assert sum(name.startswith("foot") for name in plan.keypoints) == legs
+            assert not any(isomorphic(plan.adjacency(), p.adjacency()) for p in named.values())
+
+
+@pytest.mark.parametrize("family,sub", SUBS)
+def test_links_are_rigid_and_every_joint_moves(family, sub):
+    run, _ = accepted_run(family, sub, 11, ST)
+    kp = run.keypoints
+    e = np.asarray(run.plan.edges)
+    length = np.linalg.norm(kp[:, e[:, 0]] - kp[:, e[:, 1]], axis=-1)
+    assert np.ptp(length, axis=0).max() < 1e-6
+    # the distance across each joint keypoint (its parent to its children) changes: by at
+    # least 0.1 mm (a trunk's joints turn little; most by centimetres)
+    g = nx.Graph(run.plan.edges)
+    parent = dict(nx.bfs_predecessors(g, 0))  # keypoint 0 is the root's
+    index = {name: i for i, name in enumerate(run.plan.keypoints)}
+    joints = {index[s.site] for s in run.plan.segments if s.site and s.joint != "free"}
+    across = [(parent[j], c) for c, j in parent.items() if j in parent and j in joints]
+    assert len(across) >= len(run.plan.keypoints) - 7
+    for a, c in across:
+        assert np.ptp(np.linalg.norm(kp[:, a] - kp[:, c], axis=-1)) > 1e-4, (a, c)
+    # every joint MuJoCo poses turns, read from the qpos it is given
+    m, q = run.model, run.qpos
+    moved = 0
+    for j in range(m.njnt):
+        adr = int(m.jnt_qposadr[j])
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+            assert ball_range(q[:, adr : adr + 4]) >= ST.min_joint_range
+            moved += 1
+        elif m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+            assert np.ptp(q[:, adr]) >= ST.min_joint_range
+            moved += 1
+    assert moved == len(run.plan.segments) - 1  # every segment but the free root
+
+
+@pytest.mark.parametrize("family,sub", [("human", "toes"), ("quadruped", "tail"),
+                                        ("tree", "six_legs")])  # fmt: skip
+def test_the_root_walks_forward_and_turns(family, sub):
+    run, _ = accepted_run(family, sub, 2, ST)
+    root = run.qpos[:, :3]
+    assert np.linalg.norm(root[-1, :2] - root[0, :2]) >= run.plan.leg_length  # in 4 s
+    assert np.ptp(run.motion.yaw) >= 0.2
+    # it walks where it faces: most of its path runs along its heading
+    step = np.diff(root[:, :2], axis=0)
+    yaw = run.motion.yaw[:-1]
+    ahead = (step * np.column_stack([np.cos(yaw), np.sin(yaw)])).sum()
+    assert ahead > 0.5 * np.linalg.norm(step, axis=1).sum()
+    # the root faces its heading: its x axis (R e_x = q e_x q*) points along the yaw
+    w = run.qpos[:, 3:7]
+    ex = quat_mul(quat_mul(w, np.tile([0.0, 1.0, 0.0, 0.0], (len(w), 1))), w * [1, -1, -1, -1])
+    facing = np.arctan2(ex[:, 2], ex[:, 1])
+    np.testing.assert_allclose(np.angle(np.exp(1j * (facing - run.motion.yaw))), 0.0, atol=1e-9)
+    # the lowest point of the feet is on the ground in every frame
+    np.testing.assert_allclose(run.contacts[..., 2].min(axis=1), 0.0, atol=1e-12)
+
+
+def test_a_standing_foot_does_not_slide():
+    run, _ = accepted_run("human", "toes", 4, ST)
+    limbs = [limb for _, limb in run.plan.contacts]
+    for limb, stands in run.motion.stance.items():
+        cols = [c for c, name in enumerate(limbs) if name == limb]
+        foot = run.contacts[:, cols]
+        low = np.argmin(foot[:, :, 2], axis=1)
+        t = np.flatnonzero(stands[:-1])
+        assert len(t) > 50
+        moved = foot[t + 1, low[t], :2] - foot[t, low[t], :2]
+        assert np.abs(moved).max() < 1e-9
+
+
+def test_a_reaching_hand_reaches_its_targets():
+    on = BodySettings(reach_probability=1.0)
+    off = BodySettings(reach_probability=0.0)
+    run, attempts = accepted_run("human", "spine", 1, on)
+    ref, ref_attempts = accepted_run("human", "spine", 1, off)
+    assert attempts == ref_attempts == 1
+    assert run.motion.reach is not None and ref.motion.reach is None
+    assert run.ik_error < 1e-9
+    side, targets = run.motion.reach
+    fore = run.plan.segment(f"fore_{side}")
+    arm = np.linalg.norm(fore.pos) + np.linalg.norm(fore.ends[f"wrist_{side}"])
+    reach = np.linalg.norm(targets, axis=1) / arm
+    assert reach.min() <= 0.65 and reach.max() >= 0.75  # near and far
+    # the reach is drawn last: everything but the reaching arm moves as without it
+    arm = {f"elbow_{side}", f"wrist_{side}"}
+    same = [i for i, k in enumerate(run.plan.keypoints) if k not in arm]
+    np.testing.assert_array_equal(run.keypoints[:, same], ref.keypoints[:, same])
+    assert not np.allclose(run.keypoints, ref.keypoints)
+
+
+def test_quaternions_from_matrices():
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    R = np.stack([np.zeros(9)] * 50)
+    for i in range(50):
+        mujoco.mju_quat2Mat(R[i], q[i])
+    got = quat_from_matrix(R.reshape(-1, 3, 3))
+    np.testing.assert_allclose(np.abs((got * q).sum(axis=1)), 1.0, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def bodies_file(tmp_path_factory):
+    return make(tmp_path_factory.mktemp("bodies") / "b.h5", *BODIES)
+
+
+def test_a_bodies_file_reads_back(bodies_file):
+    ep = read_episodes(bodies_file)
+    N, T, K, D = ep["keypoints"].shape
+    assert (N, T, K, D) == (9, 100, TREE_MAX_KEYPOINTS, 3)
+    assert ep.attrs["dim"] == 3 and ep.attrs["motion"] == "spatial"
+    assert yaml.safe_load(ep.attrs["link_types"]) == list(BODY_LINK_TYPES)
+    assert set(ep["structure"]) == set(BODY_FAMILIES)
+    assert {(f, s) for f, s in zip(ep["structure"], ep["substructure"])} == set(SUBS)
+    n = ep["n_keypoints"].astype(int)
+    assert np.array_equal(ep["n_links"], n - 1)
+    for i in range(N):
+        a = ep["adjacency"][i][: n[i], : n[i]]
+        assert np.array_equal(a, a.T) and a.sum() == 2 * (n[i] - 1)
+        assert nx.is_tree(nx.from_numpy_array(a))
+        links = ep["links"][i][: n[i] - 1]
+        assert (links >= 0).all() and (ep["links"][i][n[i] - 1 :] == -1).all()
+        assert np.ptp(ep["link_length"][i][:, : n[i] - 1], axis=0).max() < 1e-6
+        assert np.isnan(ep["keypoints"][i][:, n[i] :]).all()
+        assert np.isfinite(ep["keypoints"][i][:, : n[i]]).all()
+        assert (ep["object_id"][i][: n[i]] == 0).all()
+        assert set(ep["link_type"][i][: n[i] - 1]) <= set(range(len(BODY_LINK_TYPES)))
+    # the keypoint order is shuffled: the first branching keypoint is not always the first
+    firsts = {int(np.argmax(ep["adjacency"][i].sum(axis=0) >= 3)) for i in range(N)}
+    assert len(firsts) > 1
+    # 'unseen' tests on the animals, trains on people and trees
+    quad = np.flatnonzero(ep["structure"] == "quadruped")
+    np.testing.assert_array_equal(np.sort(ep.split("unseen", "test")), quad)
+    train = np.r_[ep.split("unseen", "train"), ep.split("unseen", "val")]
+    assert not set(ep["structure"][train]) & {"quadruped"} and len(train) == N - len(quad)
+    r = regenerate(bodies_file, 3)
+    k = n[3]
+    np.testing.assert_array_equal(r.keypoints.astype(np.float32), ep["keypoints"][3][:, :k])
+    np.testing.assert_array_equal(r.adjacency, ep["adjacency"][3][:k, :k])
+
+
+def test_same_seed_same_file_and_shards_merge(bodies_file, tmp_path):
+    again = make(tmp_path / "again.h5", *BODIES)
+    other = make(tmp_path / "other.h5", *BODIES, "seed=1")
+    assert file_hash(again) == file_hash(bodies_file)
+    assert file_hash(other) != file_hash(bodies_file)
+    shards = [make(tmp_path / f"s{i}.h5", *BODIES, f"shard={i}/2") for i in range(2)]
+    merged = merge([str(s) for s in shards], str(tmp_path / "m.h5"))
+    assert file_hash(merged) == file_hash(bodies_file)
+
+
+def test_a_camera_sees_bodies_in_two_dimensions(bodies_file, tmp_path):
+    path = make(tmp_path / "cam.h5", *BODIES, "camera=tilted")
+    cam, world = read_episodes(path), read_episodes(bodies_file)
+    assert cam["keypoints"].shape[-1] == 2 and cam.attrs["dim"] == 2
+    np.testing.assert_array_equal(cam["keypoints_world"], world["keypoints"])
+    for i in (0, 5):
+        k = int(cam["n_keypoints"][i])
+        image = project(
+            cam["keypoints_world"][i][:, :k].astype(np.float64),
+            CameraView.from_array(cam["camera_view"][i]),
+            cam["camera_centre"][i],
+            cam["camera_extent"][i],
+        )
+        np.testing.assert_allclose(image, cam["keypoints"][i][:, :k], atol=1e-5)
+    assert cam["camera_view"][:, 0].max() > 0  # tilted
+
+
+BAD = [
+    (["dataset.families=[human,chain3]"], "mixes bodies"),
+    (["dataset.kinematics=dynamic"], "rigid"),
+    (["dataset.n_objects=2"], "one body"),
+    (["T=60"], "at least 2 s"),
+    (["free_base=true"], "free_base"),
+    (["dataset.sizes.human=[2.0,1.5]"], "dataset.sizes.human"),
+    (["+dataset.sizes.dog=[1,2]"], "dataset.sizes.dog"),
+    (["dataset.reach_probability=1.5"], "reach_probability"),
+    (["dataset.proportions=0.7"], "proportions"),
+    (["dataset.unseen_test_families=[dog]"], "unseen_test_families"),
+]
+
+
+@pytest.mark.parametrize("args,needle", BAD)
+def test_bad_body_input_exits_2_with_one_line(monkeypatch, capsys, tmp_path, args, needle):
+    from arms.__main__ import main
+
+    argv = ["arms", "dataset=bodies", *args, f"paths.data_dir={tmp_path}"]
+    monkeypatch.setattr(sys, "argv", argv)
+    with pytest.raises(SystemExit) as err:
+        main()
+    _, stderr = capsys.readouterr()
+    assert err.value.code == 2
+    assert len(stderr.strip().splitlines()) == 1 and needle in stderr, stderr
