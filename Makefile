@@ -83,14 +83,20 @@ default-model: install ## retrain the shipped relational.pt (about 70 minutes on
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
 	$(PY) train.py $(ARGS)
 
-sweep: install ## the thesis tables 5.1-5.3 as Hydra multirun sweeps (SEEDS="range(10)")
-	@# local launcher, one job after another; SEEDS, ARGS (e.g. trainer=gpu) pass through
+RECORDS ?= docs/results/records
+JOBS    ?= 2
+
+sweep: install ## Tables 5.1-5.3: 22 cells x SEEDS (default range(10)), JOBS side by side; resumable
+	@# each run leaves its record in $(RECORDS) and a run whose record exists is skipped, so
+	@# the sweep can be spread over sittings; commit the records as they land
 	for t in table_5_1 table_5_2 table_5_3; do \
-	  $(PY) train.py -m experiment=$$t seed='$(or $(SEEDS),range(10))' $(ARGS) || exit 1; \
+	  $(PY) train.py -m experiment=$$t seed='$(or $(SEEDS),range(10))' records=$(RECORDS) \
+	    hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(ARGS) || exit 1; \
 	done
 
-report: install ## tables and figures from finished runs into reports/
-	$(PY) -m structure_learning.report $(or $(RUNS),multirun outputs) --out reports
+report: install ## the docs' thesis tables from the run records, and reports/ (tables, figures)
+	$(PY) -m structure_learning.reporting.docs_tables $(RECORDS) --write
+	$(PY) -m structure_learning.reporting.report $(RECORDS) $(RUNS) --out reports
 
 robustness: install ## F1 of finished runs (RUNS="dir ...") against noise, missing keypoints, T
 	$(PY) -m structure_learning.evaluate noise $(RUNS) --out reports/robustness

@@ -23,6 +23,10 @@ seed: 0
 threads: 1
 # continue from <run dir>/checkpoints/last.ckpt (same command line, same run dir)
 resume: false
+# a folder of run records (make sweep: docs/results/records): each finished run leaves its
+# resolved config and metrics.json in <records>/<data>-<kinematics>-<model>-<config id>/seed<n>,
+# and a run whose record exists there is skipped, so a sweep resumes where it stopped
+records: null
 # evaluate a trained checkpoint instead of training: the test part of data= is scored with its
 # weights (e.g. under corrupt.noise=0.02, or data.file=scaling.h5 data.split=all)
 checkpoint: null
@@ -93,7 +97,7 @@ hydra:
   job:
     config:
       override_dirname:
-        exclude_keys: [resume, threads, loader.num_workers, hydra.launcher.n_jobs, paths.data_dir, paths.log_dir, paths.sweep_dir]
+        exclude_keys: [resume, records, threads, loader.num_workers, hydra.launcher.n_jobs, paths.data_dir, paths.log_dir, paths.sweep_dir]
   # run dirs depend only on the command line, so `resume=true` finds the run again
   run:
     dir: ${paths.log_dir}/runs/${sl_dirname:${hydra.job.override_dirname}}

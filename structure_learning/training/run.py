@@ -11,6 +11,7 @@ physics baseline) ends in the same scoring tail, `finish_run`.
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import sys
 import time
@@ -49,11 +50,14 @@ from structure_learning.training.runs import (
     CheckpointError,
     checkpoint_globals,
     config_id,
+    git_commit,
     load_training_checkpoint,
     net_state_dict,
+    record_path,
     versions,
     write_metrics,
     write_predictions,
+    write_record,
 )
 
 log = logging.getLogger(__name__)
@@ -280,7 +284,12 @@ def _instantiate_all(group: DictConfig | None) -> list:
 
 def train(cfg: DictConfig) -> tuple[dict, dict]:
     """One run. Returns (metrics as written to metrics.json, objects: cfg, datamodule,
-    module, trainer, probs)."""
+    module, trainer, probs); with `records=DIR` a run whose record exists is not run again:
+    its recorded metrics and no objects."""
+    done = existing_record(cfg)
+    if done is not None:
+        print(f"record {done.parent} exists: run skipped", flush=True)
+        return json.loads(done.read_text()), {}
     if is_physics(str(cfg.model.name)):
         return fit_physics(cfg)
     start = time.perf_counter()
@@ -349,6 +358,18 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         "cfg": cfg, "datamodule": dm, "module": module, "trainer": trainer, "probs": run.probs
     }  # fmt: skip
     return metrics, objects
+
+
+def existing_record(cfg: DictConfig) -> Path | None:
+    """The metrics.json of this run's record under `records`, where it exists."""
+    if not cfg.get("records"):
+        return None
+    m = cfg.model
+    path = record_path(
+        to_absolute_path(str(cfg.records)), m.name, cfg.data.name, cfg.kinematics.name,
+        config_id(cfg), cfg.seed,
+    ) / METRICS  # fmt: skip
+    return path if path.is_file() else None
 
 
 def _checkpoint_path(cfg: DictConfig) -> Path:
@@ -531,6 +552,7 @@ def run_metrics(cfg: DictConfig, run: TestedRun, training: dict) -> dict:
         "dataset": str(run.path),
         "run_time_s": time.perf_counter() - run.start,
         "versions": versions(),
+        "git_commit": git_commit(),
     }
 
 
@@ -586,6 +608,8 @@ def finish_run(cfg: DictConfig, run: TestedRun, training: dict, write: bool = Tr
         "threshold": metrics["threshold"],
     }
     write_predictions(out_dir / PREDICTIONS, prediction_arrays(run), attrs)
+    if cfg.get("records"):  # the run's small record, kept (and committed) apart from run dirs
+        write_record(to_absolute_path(str(cfg.records)), cfg, metrics)
     t = metrics["test"]
     print(
         f"test {cfg.model.name} on {run.path.name}/{run.split}: f1 {t['f1']:.4f} precision "

@@ -22,6 +22,7 @@ import json
 import os
 import pickle
 import re
+import subprocess
 import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
@@ -65,6 +66,7 @@ METRICS_KEYS = (
     "dataset",
     "run_time_s",
     "versions",
+    "git_commit",
 )
 TRAINING_KEYS = {
     "trained": ("history", "best_val_f1", "best_epoch", "best_checkpoint", "epochs"),
@@ -107,7 +109,7 @@ class CheckpointError(InputError):
 
 #: top-level config keys that do not change what a run computes (or only its seed)
 #: (and `checkpoint`: an evaluated checkpoint's seed is in its path)
-CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume", "checkpoint")
+CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume", "checkpoint", "records")
 
 
 def config_id(cfg: DictConfig) -> str:
@@ -123,6 +125,52 @@ def config_id(cfg: DictConfig) -> str:
         d.pop(key, None)
     text = json.dumps(d, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def git_commit() -> str | None:
+    """The commit of the repository this package runs from, with "-dirty" when tracked files
+    differ from it; None outside a git checkout (an installed wheel)."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True
+        )
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+        )
+    except OSError:
+        return None
+    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+# -- run records: the small committed trace of a run (`records=DIR`) ---------------------------
+
+
+def record_path(
+    records: str | Path, model: str, data: str, kinematics: str, cid: str, seed
+) -> Path:
+    """<records>/<data>-<kinematics>-<model>-<config id>/seed<seed>: one folder per run, holding
+    its resolved config (without paths and hydra) and its metrics.json."""
+    return Path(records) / f"{data}-{kinematics}-{model}-{cid}" / f"seed{int(seed)}"
+
+
+def write_record(records: str | Path, cfg: DictConfig, metrics: dict) -> Path:
+    """Copy a finished run's config and metrics into its record folder (a few KB)."""
+    folder = record_path(
+        records, metrics["model"], metrics["data"], metrics["kinematics"],
+        metrics["config_id"], metrics["seed"],
+    )  # fmt: skip
+    folder.mkdir(parents=True, exist_ok=True)
+    c = OmegaConf.to_container(cfg, resolve=True)
+    for key in ("paths", "hydra"):
+        c.pop(key, None)
+    (folder / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
+    write_metrics(folder / METRICS, metrics)  # last: a record with metrics.json is complete
+    return folder
 
 
 def versions() -> dict[str, str]:

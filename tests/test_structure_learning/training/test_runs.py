@@ -4,6 +4,7 @@ line on stderr that names the file, exit status 2, no traceback, and its payload
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -187,3 +188,28 @@ def test_checkpoints_hold_plain_python_and_older_ones_still_load(trained, tmp_pa
     old["optimizer_states"][0]["param_groups"][0]["lr"] = np.float64(1e-3)
     torch.save(old, tmp_path / "old.ckpt")
     assert load_training_checkpoint(tmp_path / "old.ckpt")["rng"]["numpy"][0] == "MT19937"
+
+
+def test_a_run_leaves_its_record_and_a_second_run_skips(make_cfg, tmp_path, capsys):
+    """records=DIR: the run's resolved config (no paths) and metrics.json (with its git commit)
+    land in one small folder per run; the same run again is skipped and returns the record."""
+    from structure_learning.training.run import train
+
+    records = tmp_path / "records"
+    cfg = make_cfg("lstm_baseline", "trainer.max_epochs=1", f"records={records}")
+    first, objects = train(cfg)
+    (folder,) = [p.parent for p in records.rglob("metrics.json")]
+    assert folder.name == "seed0"
+    assert folder.parent.name == f"unseen-fixed-lstm_baseline-{first['config_id']}"
+    assert json.loads((folder / "metrics.json").read_text()) == json.loads(json.dumps(first))
+    assert "paths" not in (folder / "config.yaml").read_text().split("\nmodel:")[0]
+    assert "git_commit" in first and objects
+    assert sum(p.stat().st_size for p in folder.iterdir()) < 64_000
+    again, objects = train(make_cfg("lstm_baseline", "trainer.max_epochs=1", f"records={records}"))
+    assert objects == {} and again == json.loads(json.dumps(first))
+    assert "run skipped" in capsys.readouterr().out
+    # another seed or setting is another run
+    other, objects = train(
+        make_cfg("lstm_baseline", "trainer.max_epochs=1", f"records={records}", "seed=1")
+    )
+    assert objects and len(list(records.rglob("metrics.json"))) == 2
