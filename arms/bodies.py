@@ -292,10 +292,12 @@ def _quadruped(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyP
 def _tree(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
     """A random body: a trunk of 1-3 ball joints, 2, 4 or 6 legs (by `sub`) of 2-3 segments in
     pairs, and perhaps arms, a head chain and a tail, at most TREE_MAX_KEYPOINTS keypoints;
-    leg length uniform in `size` (m). A draw whose graph is that of a person or a four-legged
-    animal is drawn again, so `tree` never holds another family's graph."""
+    leg length uniform in `size` (m); every length is drawn at random (`jitter`, the
+    proportions of people and animals, has no part here). A draw whose graph is that of a
+    person or a four-legged animal is drawn again, so `tree` never holds another family's
+    graph."""
     for _ in range(100):
-        plan = _tree_draw(rng, sub, size, jitter)
+        plan = _tree_draw(rng, sub, size)
         adj = plan.adjacency()
         key = invariant(adj)
         if not any(key == k and isomorphic(adj, g) for k, g in _named_graphs()):
@@ -314,7 +316,7 @@ def _zigzag(rng: np.random.Generator, n: int, total: float, first: tuple[float, 
     return [(float(total * f), p) for f, p in zip(frac, pitch)]
 
 
-def _tree_draw(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
+def _tree_draw(rng: np.random.Generator, sub: str, size) -> BodyPlan:
     L = rng.uniform(*size)
     pairs = TREE_LEGS[sub] // 2
     upright = pairs == 1  # two legs: the trunk stands up, as a person's

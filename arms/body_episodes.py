@@ -237,7 +237,6 @@ def make_episode(task: Task, st: BodySettings) -> Episode:
     return _episode(task, run, st, attempts)
 
 
-def generate(tasks: list[Task], st: BodySettings, batch: int | None = None) -> list[Episode]:
-    """Episodes of `tasks`, in task order (`batch` is the arms' and unused: bodies are posed,
-    not tracked, one at a time)."""
+def generate(tasks: list[Task], st: BodySettings) -> list[Episode]:
+    """Episodes of `tasks`, in task order (posed one at a time: no tracking to batch)."""
     return [make_episode(t, st) for t in tasks]

@@ -165,9 +165,9 @@ def validate(cfg) -> None:
         _validate_bodies(cfg)
     elif len({get_family(f).spatial for f in ds["families"]}) > 1:
         raise UserError("dataset.families mixes planar and spatial families; use one kind per file")
-    for f in ds.get("unseen_test_families") or []:
-        if f not in ds["families"]:
-            raise UserError(f"dataset.unseen_test_families: '{f}' is not in dataset.families")
+    for f in ds.get("unseen_test_families") or []:  # (one not in this file tests nothing)
+        if f not in REGISTRY and f not in BODY_FAMILIES:
+            raise UserError(f"dataset.unseen_test_families: unknown family '{f}'")
     if cfg.get("shard") is not None:
         parse_shard(cfg["shard"])
     camera_ranges(cfg)

@@ -9,7 +9,7 @@ import networkx as nx
 import numpy as np
 import pytest
 import yaml
-from helpers.arms import file_hash, make
+from helpers.arms import arms_config, file_hash, make
 
 from arms.bodies import (
     BODY_FAMILIES,
@@ -23,7 +23,7 @@ from arms.bodies import (
 from arms.body_episodes import BodySettings, accepted_run
 from arms.body_motion import ball_range, quat_from_matrix, quat_mul
 from arms.camera import CameraView, project
-from arms.dataset import merge, regenerate
+from arms.dataset import groups, merge, regenerate, validate
 from arms.graphs import isomorphic
 from arms.schema import read_episodes
 
@@ -264,6 +264,14 @@ def test_a_camera_sees_bodies_in_two_dimensions(bodies_file, tmp_path):
         )
         np.testing.assert_allclose(image, cam["keypoints"][i][:, :k], atol=1e-5)
     assert cam["camera_view"][:, 0].max() > 0  # tilted
+
+
+def test_a_file_of_some_families_has_the_splits_it_can():
+    cfg = arms_config("dataset=bodies", "dataset.families=[human,tree]")
+    validate(cfg)  # the animals named to test on are not in this file: nothing tests
+    assert groups(cfg) == (["human", "tree"], [])
+    cfg = arms_config("dataset=bodies", "dataset.unseen_test_families=[tree]")
+    assert groups(cfg) == (["human", "quadruped"], ["tree"])
 
 
 BAD = [
