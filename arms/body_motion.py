@@ -262,22 +262,23 @@ def draw_motion(
         if s.joint == "free":
             continue
         side = 1.0 if "l" in s.limb else -1.0  # limbs are named l, r, lh, rf, 0l, ...
-        if s.role == "trunk":
+        if s.role == "trunk":  # bends forward twice a cycle, sideways once, twists against
+            bob = u(0.03, 0.08) * np.sin(2 * main + u(0, 2 * math.pi))
+            sway = u(0.04, 0.1) * np.sin(main + u(0, 2 * math.pi))
+            twist = u(0.06, 0.15) * np.sin(main + math.pi + u(-0.3, 0.3))
             q = ball(
-                u(-0.05, 0.15) + scale * (u(0.03, 0.08) * np.sin(2 * main + u(0, 6.3))
-                                          + _wave(rng, t, (0.05, 0.12))),
-                scale * (u(0.04, 0.1) * np.sin(main + u(0, 6.3)) + _wave(rng, t, (0.02, 0.06))),
-                scale * (u(0.06, 0.15) * np.sin(main + math.pi + u(-0.3, 0.3))
-                         + _wave(rng, t, (0.03, 0.1))),
-            )  # fmt: skip
-        elif s.role == "neck":
-            amp = 1.0 / (1 + s.level)  # further segments of a long neck turn less
+                u(-0.05, 0.15) + scale * (bob + _wave(rng, t, (0.05, 0.12))),
+                scale * (sway + _wave(rng, t, (0.02, 0.06))),
+                scale * (twist + _wave(rng, t, (0.03, 0.1))),
+            )
+        elif s.role == "neck":  # looks about, nods with the steps
+            amp = scale / (1 + s.level)  # further segments of a long neck turn less
+            nod = _wave(rng, t, (0.1, 0.3)) + u(0.02, 0.06) * np.sin(2 * main + u(0, 2 * math.pi))
             q = ball(
-                u(-0.2, 0.2) + scale * amp * (_wave(rng, t, (0.1, 0.3))
-                                              + u(0.02, 0.06) * np.sin(2 * main + u(0, 6.3))),
-                scale * amp * _wave(rng, t, (0.05, 0.15)),
-                scale * amp * _wave(rng, t, (0.2, 0.6)),
-            )  # fmt: skip
+                u(-0.2, 0.2) + amp * nod,
+                amp * _wave(rng, t, (0.05, 0.15)),
+                amp * _wave(rng, t, (0.2, 0.6)),
+            )
         elif s.role == "tail":
             wag_hz, wag_amp, wag_phi = tail
             lag = s.level * u(0.4, 0.9)
