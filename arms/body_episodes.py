@@ -39,6 +39,7 @@ class BodySettings:
     motion_scale: float = 1.0  # of the joints' periodic amplitudes (arms.body_motion)
     min_speed: float = 0.25  # leg lengths per second: the root's distance from start to end
     min_turn_rate: float = 0.05  # rad per second: the range of the root's heading
+    max_sink: float = 0.01  # leg lengths: the deepest a keypoint may go below the ground
     start_yaw: float | None = None  # the heading at the start (rad); None: uniform
     permute: bool = True
     #: camera ranges (tilt, azimuth, perspective, roll), each (low, high); None: no camera
@@ -66,10 +67,13 @@ class BodyRun:
 
     def ok(self, st: BodySettings) -> bool:
         seconds = st.T / st.fps
+        leg = self.plan.leg_length
         return (
             min(self.joint_range.values()) >= st.min_joint_range
-            and self.travel >= st.min_speed * self.plan.leg_length * seconds
+            and self.travel >= st.min_speed * leg * seconds
             and self.turn >= st.min_turn_rate * seconds
+            # nothing sinks into the ground (a tree's long tail or low knee can)
+            and float(self.keypoints[..., 2].min()) >= -st.max_sink * leg
         )
 
 

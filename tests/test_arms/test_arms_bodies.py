@@ -151,8 +151,9 @@ def test_the_root_walks_forward_and_turns(family, sub):
     ex = quat_mul(quat_mul(w, np.tile([0.0, 1.0, 0.0, 0.0], (len(w), 1))), w * [1, -1, -1, -1])
     facing = np.arctan2(ex[:, 2], ex[:, 1])
     np.testing.assert_allclose(np.angle(np.exp(1j * (facing - run.motion.yaw))), 0.0, atol=1e-9)
-    # the lowest point of the feet is on the ground in every frame
+    # the lowest point of the feet is on the ground in every frame, nothing is far below it
     np.testing.assert_allclose(run.contacts[..., 2].min(axis=1), 0.0, atol=1e-12)
+    assert run.keypoints[..., 2].min() >= -0.01 * run.plan.leg_length
 
 
 def test_a_standing_foot_does_not_slide():
