@@ -12,11 +12,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from arms.camera import CameraView, mujoco_camera, project, scene_frame
 from arms.gl import render_problem
+from arms.schema import SchemaError, read_episode
 
 #: how spatial arms without a camera are drawn: from above and aside, a little perspective
 SPATIAL_VIEW = CameraView(tilt=55.0, azimuth=20.0, perspective=0.2)
@@ -32,49 +32,49 @@ COLOURS = np.array(
 )
 
 
+#: the arrays of an episode that a picture needs
+DRAWN = ("keypoints", "n_keypoints", "links", "object_id", "structure", "substructure")
+
+
 class RenderError(ValueError):
     """A one-line reason the episode could not be drawn."""
 
 
 def load_episode(path: str | os.PathLike, index: int) -> dict:
-    """keypoints [T, K, 2], links [E, 2], object_id [K] and names of one episode of a file."""
-    path = Path(path)
-    if not path.is_file():
-        raise RenderError(f"{path} does not exist")
+    """keypoints [T, K, 2], links [E, 2], object_id [K] and names of one episode of a file
+    (read through `arms.schema.read_episode`, the one reader of dataset files)."""
     try:
-        f = h5py.File(path, "r")
-    except OSError:
-        raise RenderError(f"{path} is not an HDF5 file") from None
-    with f:
-        n = f["keypoints"].shape[0]
-        if not 0 <= index < n:
-            raise RenderError(f"--episode {index} is out of range; the file has {n} episodes")
-        k = int(f["n_keypoints"][index])
-        links = f["links"][index]
-        names = [f[s][index] for s in ("structure", "substructure")]
-        fps = float(f.attrs.get("fps", 50.0))
-        kp = f["keypoints"][index][:, :k].astype(np.float64)
-        ep = {
-            "keypoints": kp,  # what is drawn in the plane of the picture [T, k, 2]
-            "world": kp,  # where the markers go [T, k, 2 or 3]
-            "camera": None,  # (view, centre, extent) or None: the frontal top view
-            "links": links[links[:, 0] >= 0].astype(int),
-            "object_id": f["object_id"][index][:k].astype(int),
-            "title": "/".join(s.decode() if isinstance(s, bytes) else str(s) for s in names),
-            "fps": fps,
-        }
-        if "camera_view" in f:
-            ep["world"] = f["keypoints_world"][index][:, :k].astype(np.float64)
-            ep["camera"] = (
-                CameraView.from_array(f["camera_view"][index]),
-                f["camera_centre"][index],
-                float(f["camera_extent"][index]),
-            )
-        elif kp.shape[-1] == 3:  # spatial, no camera: a fixed oblique view
-            centre, extent = scene_frame(kp)
-            ep["camera"] = (SPATIAL_VIEW, centre, extent)
-            ep["keypoints"] = project(kp, SPATIAL_VIEW, centre, extent)
-        return ep
+        one = read_episode(path, index)
+    except SchemaError as err:
+        raise RenderError(str(err)) from None
+    missing = [n for n in DRAWN if n not in one.arrays]
+    if missing:
+        raise RenderError(f"{path} has no {', '.join(missing)}; it is not an arms dataset")
+    row = {name: a[0] for name, a in one.arrays.items()}
+    k = int(row["n_keypoints"])
+    links = row["links"]
+    kp = row["keypoints"][:, :k].astype(np.float64)
+    ep = {
+        "keypoints": kp,  # what is drawn in the plane of the picture [T, k, 2]
+        "world": kp,  # where the markers go [T, k, 2 or 3]
+        "camera": None,  # (view, centre, extent) or None: the frontal top view
+        "links": links[links[:, 0] >= 0].astype(int),
+        "object_id": row["object_id"][:k].astype(int),
+        "title": f"{row['structure']}/{row['substructure']}",
+        "fps": float(one.attrs.get("fps", 50.0)),
+    }
+    if "camera_view" in row:
+        ep["world"] = row["keypoints_world"][:, :k].astype(np.float64)
+        ep["camera"] = (
+            CameraView.from_array(row["camera_view"]),
+            row["camera_centre"],
+            float(row["camera_extent"]),
+        )
+    elif kp.shape[-1] == 3:  # spatial, no camera: a fixed oblique view
+        centre, extent = scene_frame(kp)
+        ep["camera"] = (SPATIAL_VIEW, centre, extent)
+        ep["keypoints"] = project(kp, SPATIAL_VIEW, centre, extent)
+    return ep
 
 
 def _camera_model(ep: dict):

@@ -195,3 +195,68 @@ def read_episodes(path: str | os.PathLike) -> Episodes:
             f"dim={int(attrs['dim'])}; regenerate it with `python -m arms`"
         )
     return Episodes(arrays=arrays, splits=splits, attrs=attrs)
+
+
+def _read_h5(path: Path) -> h5py.File:
+    """`path` opened for reading; SchemaError (one line) for a missing or unreadable file."""
+    if not path.is_file():
+        raise SchemaError(f"{path} does not exist")
+    try:
+        return h5py.File(path, "r")
+    except OSError as err:
+        raise SchemaError(f"{path} is not a readable HDF5 file ({err})") from None
+
+
+def _decoded(a: np.ndarray) -> np.ndarray:
+    """Strings of an HDF5 dataset as Python str (object array); other arrays as they are."""
+    if isinstance(a, np.ndarray) and a.dtype.kind in "OS":
+        return np.array([s.decode() if isinstance(s, bytes) else s for s in a], dtype=object)
+    return a
+
+
+def schema_version(path: str | os.PathLike) -> int | None:
+    """The file's `schema_version` attribute; None for an HDF5 file without one (a file people
+    wrote themselves, e.g. only `keypoints` and `adjacency`)."""
+    with _read_h5(Path(path)) as f:
+        version = f.attrs.get("schema_version")
+    return None if version is None else int(version)
+
+
+def read_arrays(path: str | os.PathLike) -> Episodes:
+    """Every dataset, split and attribute of an HDF5 file as it is, without the schema's checks
+    (strings decoded): for files people write themselves, which may hold only `keypoints` and
+    `adjacency` (and `splits/<name>/<part>`). SchemaError (one line) for an unreadable file."""
+    path = Path(path)
+    with _read_h5(path) as f:
+        arrays, splits = {}, {}
+        for name, item in f.items():
+            if name == "splits" and isinstance(item, h5py.Group):
+                for s, parts in item.items():
+                    if not isinstance(parts, h5py.Group):
+                        raise SchemaError(f"{path}: splits/{s} is not a group of train, val, test")
+                    splits[s] = {p: parts[p][()] for p in parts}
+            elif isinstance(item, h5py.Dataset):
+                arrays[name] = _decoded(item[()])
+        attrs = dict(f.attrs)
+    return Episodes(arrays=arrays, splits=splits, attrs=attrs)
+
+
+def read_episode(path: str | os.PathLike, index: int) -> Episodes:
+    """Episode `index` of a dataset file, read alone: every top-level dataset's row `index`
+    (a leading axis of 1 kept), the file's attrs, no splits. SchemaError (one line) for an
+    unreadable file, one without `keypoints` or an index out of range."""
+    path = Path(path)
+    with _read_h5(path) as f:
+        if "keypoints" not in f:
+            raise SchemaError(f"{path} has no dataset 'keypoints'; it is not an arms dataset")
+        n = f["keypoints"].shape[0]
+        if not 0 <= index < n:
+            raise SchemaError(f"episode {index} is out of range; {path.name} has {n} episodes")
+        arrays = {
+            name: _decoded(item[index : index + 1])
+            for name, item in f.items()
+            if isinstance(item, h5py.Dataset) and item.ndim >= 1 and item.shape[0] == n
+        }
+        attrs = dict(f.attrs)
+    attrs.setdefault("dim", arrays["keypoints"].shape[-1])
+    return Episodes(arrays=arrays, attrs=attrs)

@@ -11,32 +11,18 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
-import h5py
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from structure_learning.features import FeatureConfig, episode_features
+from structure_learning.features import FeatureConfig, episode_features, fit_ranges
 from structure_learning.metrics import miss_rate_by_length
+from structure_learning.training.runs import read_predictions
 
 DPI = 110
 #: link colours: right, false (predicted, not there), missed (there, not predicted)
 TRUE_LINK, FALSE_LINK, MISSED_LINK = "#2a9d3f", "#d62728", "#ff9f1c"
-
-
-def read_predictions(path: Path, names: Sequence[str]) -> dict[str, np.ndarray]:
-    """The datasets `names` of a predictions.h5 (strings decoded), plus its `threshold`."""
-    out: dict[str, np.ndarray] = {}
-    with h5py.File(path, "r") as f:
-        for name in names:
-            a = f[name][()]
-            if a.dtype.kind in "OS":
-                a = np.array([s.decode() if isinstance(s, bytes) else s for s in a], dtype=object)
-            out[name] = a
-        out["threshold"] = np.float64(f.attrs.get("threshold", 0.5))
-        out["dataset"] = str(f.attrs.get("dataset", ""))
-    return out
 
 
 def pick_episodes(
@@ -109,9 +95,9 @@ def sample_predictions_figure(
     episodes = pick_episodes([p["episode"] for _, p in preds], kinds, n_episodes)
     if not episodes:
         return None
-    with h5py.File(entries[0][1], "r") as f:  # only the rows drawn, at one frame
-        rows = [int(np.flatnonzero(first["episode"] == e)[0]) for e in episodes]
-        poses = [f["keypoints"][r, 0] for r in rows]
+    rows = [int(np.flatnonzero(first["episode"] == e)[0]) for e in episodes]
+    # only the rows drawn, at one frame
+    poses = read_predictions(entries[0][1], ("keypoints",), rows)["keypoints"][:, 0]
     fig = Figure(figsize=(2.3 * len(episodes), 2.1 * (len(preds) + 1) + 0.6))
     axes = fig.subplots(len(preds) + 1, len(episodes), squeeze=False)
     for c, (e, row, pose) in enumerate(zip(episodes, rows, poses)):
@@ -148,13 +134,17 @@ def pair_psd_rmse(
     """RMSE over frequency between the PSD signals of every valid pair i < j of every episode.
 
     The PSDs are the models' frequency inputs (`structure_learning.features`, default config,
-    the Welch segment shortened to the episode where it is longer).
+    the Welch segment shortened to the episode where it is longer; `scaling: dataset` without
+    fitted ranges fits them on these episodes, as training fits them on its own).
     keypoints [N, T, K_max, 2], adjacency [N, K_max, K_max], n_keypoints [N]
     -> rmse [P, 2] (x and y coordinate) and linked [P] (adjacency of the pair, 0 or 1).
     """
     config = config or FeatureConfig()
     t = keypoints.shape[1]
     config = dataclasses.replace(config, nperseg=min(config.nperseg, t), cache="none")
+    if config.scaling == "dataset" and config.fitted_ranges is None:
+        ranges = fit_ranges(keypoints, n_keypoints, config)
+        config = dataclasses.replace(config, fitted_ranges=ranges)
     psd = episode_features(keypoints, n_keypoints, config)["psd"]  # [N, K, F, 2]
     rmse, linked = [], []
     for n in range(keypoints.shape[0]):

@@ -1,7 +1,8 @@
 """The run directory: what a training run writes, and how everything else reads it back.
 
 One home for the format (docs/CONTRACTS.md lists the keys), used by training (writes it),
-robustness evaluation and the report (read it) and export (packages its best checkpoint):
+robustness evaluation and the report (read it: `find_runs`, `read_predictions`) and export
+(packages its best checkpoint):
 
     <run dir>/config.yaml            the resolved config (CONFIG)
     <run dir>/metrics.json           test metrics and the run's facts (METRICS; RUN_KEYS at least)
@@ -221,6 +222,28 @@ def write_predictions(path: str | Path, arrays: dict[str, np.ndarray], attrs: di
         for key, value in attrs.items():
             f.attrs[key] = value
     return path
+
+
+def read_predictions(
+    path: str | Path, names: Sequence[str], rows: Sequence[int] | None = None
+) -> dict[str, np.ndarray]:
+    """The arrays `names` of a predictions.h5 (strings decoded), only the rows `rows` (episode
+    rows of the file, any order) where given, plus its attrs `threshold` and `dataset`."""
+    out: dict[str, np.ndarray] = {}
+    with h5py.File(path, "r") as f:
+        for name in names:
+            if rows is None:
+                a = f[name][()]
+            else:  # HDF5 reads increasing rows; give them back in the order asked
+                order = np.asarray(rows, dtype=np.int64)
+                unique, back = np.unique(order, return_inverse=True)
+                a = f[name][unique.tolist()][back] if len(order) else f[name][:0]
+            if a.dtype.kind in "OS":
+                a = np.array([s.decode() if isinstance(s, bytes) else s for s in a], dtype=object)
+            out[name] = a
+        out["threshold"] = np.float64(f.attrs.get("threshold", 0.5))
+        out["dataset"] = str(f.attrs.get("dataset", ""))
+    return out
 
 
 # -- checkpoints: loaded with weights only --------------------------------------------------
