@@ -99,3 +99,81 @@ def test_link_f1_counts_valid_pairs_only():
     adj = np.array([[[0, 1, 1], [1, 0, 0], [1, 0, 0]]])
     assert rigidity.link_f1(cv, adj, [3], 0.01, False) == (1.0, 0.5, 2 / 3)
     assert rigidity.link_f1(cv, adj, [2], 0.01, False) == (1.0, 1.0, 1.0)
+
+
+# -- noise: each keypoint's own jitter, still keypoints, objects that noise does not break ----
+
+
+def pendulum(t=200, seed=0, lengths=(0.30, 0.25, 0.20), fps=50.0):
+    """A planar 3-link pendulum hanging from a fixed pivot (keypoint 0), in metres: [T, 4, 2],
+    linked in index order; each joint swings by a sine of its own."""
+    rng = np.random.default_rng(seed)
+    time = np.arange(t)[:, None] / fps
+    swing = 0.8 * np.sin(2 * np.pi * rng.uniform(0.4, 1.2, 3) * time + rng.uniform(0, 6.3, 3))
+    angles = np.cumsum(swing, axis=1) - np.pi / 2
+    steps = np.asarray(lengths)[None, :, None] * np.stack([np.cos(angles), np.sin(angles)], -1)
+    return np.concatenate([np.zeros((t, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
+
+
+def test_the_tree_of_a_noisy_pendulum_has_n_minus_1_links():
+    # 4 keypoints, 5 mm Gaussian noise: each link's distance jitters by 7 mm, so its cv lies
+    # above the default threshold and the graph of cv < 0.02 falls apart
+    x = pendulum()
+    noisy = x + np.random.default_rng(7).normal(0, 0.005, x.shape)
+    cv = rigidity.distance_cv(noisy)
+    links = chain_adjacency(3).astype(bool)
+    assert (cv[links] > rigidity.DEFAULT_CV_THRESHOLD).all()
+    assert rigidity.rigidity_adjacency(noisy).sum() == 0
+    # rigid within their noise, though: the links' distance varies as the noise alone makes it
+    excess = rigidity.noise_excess(noisy)
+    others = ~links & ~np.eye(4, dtype=bool)
+    assert (excess[links] < 1.5).all() and (excess[others] > rigidity.NOISE_RIGID).all()
+    assert len(set(rigidity.object_labels(cv, excess=excess))) == 1  # one object
+    tree = rigidity.spanning_tree_adjacency(cv, excess=excess)
+    np.testing.assert_array_equal(tree, chain_adjacency(3))
+    p = rigidity.rigidity_tree_probs(noisy)
+    np.testing.assert_array_equal((p >= 0.5).astype(np.uint8), chain_adjacency(3))
+    # and in millimetres the same
+    np.testing.assert_allclose(rigidity.rigidity_tree_probs(1000 * noisy), p, atol=1e-9)
+
+
+def test_jitter_and_motion_are_measured_in_units_of_the_keypoint_itself():
+    rng = np.random.default_rng(0)
+    for dim in (2, 3):
+        still = rng.uniform(0, 1, (1, 6, dim)) + rng.normal(0, 0.01, (200, 6, dim))
+        np.testing.assert_allclose(rigidity.jitter_variance(still), 1e-4, rtol=0.25)
+        ratio = rigidity.motion_to_jitter(still)
+        assert ((0.7 < ratio) & (ratio < 1.4)).all()
+        # any units: the same numbers in millimetres
+        np.testing.assert_allclose(rigidity.motion_to_jitter(1000 * still), ratio, rtol=1e-9)
+        assert rigidity.still_keypoints(still).all()
+    moving = chain(3, t=200) + rng.normal(0, 0.01, (200, 4, 2))
+    assert (rigidity.motion_to_jitter(moving) > 100).all()
+    assert not rigidity.still_keypoints(moving).any()
+    # with no noise at all: a motion is a motion, and a keypoint that never moves stands still
+    clean = chain(3, t=200)
+    clean[:, 0] = [0.5, 0.5]
+    assert rigidity.still_keypoints(clean).tolist() == [True, False, False, False]
+    # missing frames are left out of both measures
+    gappy = moving.copy()
+    gappy[50:70, 1] = np.nan
+    assert np.isfinite(rigidity.motion_to_jitter(gappy)).all()
+
+
+def test_the_still_limit_allows_for_few_frames():
+    # a keypoint that stands still under white noise is still at 20 frames as at 2000
+    rng = np.random.default_rng(3)
+    for t in (20, 2000):
+        x = rng.normal(0, 1, (200, t, 5, 2))
+        assert rigidity.still_keypoints(x).mean() > 0.99
+    assert rigidity.still_limit(40) > rigidity.still_limit(400) > rigidity.STILL_RATIO
+
+
+def test_two_still_keypoints_show_no_link_even_under_noise():
+    rng = np.random.default_rng(1)
+    arm = chain(2, t=200, seed=4, base=(3.0, 0.0))
+    bases = np.array([[0.0, 0.0], [0.4, 0.1]])[None] + rng.normal(0, 0.002, (200, 2, 2))
+    x = np.concatenate([bases, arm], axis=1)
+    cv = rigidity.distance_cv(x)
+    assert np.isinf(cv[0, 1]) and rigidity.rigidity_probs(x)[0, 1] == 0
+    assert np.isfinite(cv[0, 2])  # a still keypoint and a moving one: measured as any pair
