@@ -4,13 +4,16 @@ Formats (`--format`, `auto` picks by extension and, for .csv and .h5, by content
 
 - `npz`: array `keypoints` [T, K, 2] or [T, K, 3], optional `names` [K] (str)
 - `npy`: one array [T, K, 2] or [T, K, 3]
+  (`auto` tells the two apart by their first bytes, a zip archive or `\x93NUMPY`; a file that is
+  neither is refused, and arrays of Python objects are never loaded: no pickle is ever read)
 - `csv`: long form, one row per frame and keypoint, header `frame,keypoint,x,y` (keypoint by
   name or by integer index; an optional `z` column for 3-D keypoints; an optional
   `individual` column for several tracked individuals; an empty x, y or z is a missing value)
 - `h5`: HDF5 with dataset `keypoints` [T, K, 2] or [T, K, 3], optional `names`; a dataset
   file of `python -m arms` ([N, T, K_max, D]) with `--episode I`
 - `dlc`: DeepLabCut predictions (.csv or .h5), single or multi-animal
-- `sleap`: SLEAP analysis HDF5 (.h5) or project (.slp)
+- `sleap`: SLEAP analysis HDF5 (.h5: datasets `tracks` [tracks, 2, nodes, frames],
+  `node_names`, `track_names`) or project (.slp)
 
 `dlc` and `sleap` are read by `movement` (`pip install 'structure-learning[pose]'`), not by a
 parser of our own. Every problem with a file is an `InputError` whose message is one line.
@@ -29,6 +32,10 @@ import numpy as np
 FORMATS = ("auto", "npz", "npy", "csv", "h5", "dlc", "sleap")
 _EXTENSIONS = {".npz": "npz", ".npy": "npy", ".slp": "sleap"}
 _H5_EXTENSIONS = (".h5", ".hdf5", ".hdf")
+_NPY_MAGIC = b"\x93NUMPY"
+_ZIP_MAGICS = (b"PK\x03\x04", b"PK\x05\x06")  # a zip archive (an empty one: the second)
+#: what a SLEAP analysis HDF5 file holds besides `tracks` (`movement` reads these)
+SLEAP_DATASETS = ("tracks", "node_names", "track_names")
 POSE_EXTRA_HINT = "install the optional extra: pip install 'structure-learning[pose]'"
 
 
@@ -91,6 +98,8 @@ def read_keypoints(
 def detect_format(path: Path) -> str:
     """The format of `path` from its extension, looking inside .csv and .h5 files."""
     ext = path.suffix.lower()
+    if ext in (".npz", ".npy"):
+        return _numpy_kind(path)
     if ext in _EXTENSIONS:
         return _EXTENSIONS[ext]
     if ext == ".csv":
@@ -122,6 +131,7 @@ def _detect_h5(path: Path) -> str:
     if "keypoints" in keys:
         return "h5"
     if "tracks" in keys:
+        _check_sleap_h5(path)
         return "sleap"
     if pandas_table or "df_with_missing" in keys:
         return "dlc"
@@ -129,6 +139,75 @@ def _detect_h5(path: Path) -> str:
         f"{path} has no dataset 'keypoints' and is neither a SLEAP analysis file nor a "
         f"DeepLabCut table (it holds: {', '.join(sorted(keys)) or 'nothing'})"
     )
+
+
+def _numpy_kind(path: Path) -> str:
+    """'npz' or 'npy' by the file's first bytes (a zip archive, or the NPY magic); InputError
+    for anything else, whatever its name says."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except OSError as e:
+        raise InputError(f"cannot read {path}: {_reason(e)}") from None
+    if head.startswith(_NPY_MAGIC):
+        return "npy"
+    if head[:4] in _ZIP_MAGICS:
+        return "npz"
+    what = "is empty" if not head else f"starts with {head!r}"
+    raise InputError(
+        f"{path} is not an NPZ/NPY archive: it {what}, where a NumPy .npz file is a zip archive "
+        "and an .npy file starts with b'\\x93NUMPY'; write keypoints with numpy.savez or "
+        "numpy.save, or pass --format for another format"
+    )
+
+
+def _refuse_objects(dtype, what: str) -> None:
+    if np.dtype(dtype).hasobject:
+        raise InputError(
+            f"{what} is an array of Python objects (dtype object), which is never loaded (a "
+            "pickle can run code); save numbers as a float array and names as strings"
+        )
+
+
+def _npy_header_dtype(f):
+    """The dtype of the NPY array `f` is positioned at (its header only; nothing is loaded)."""
+    version = np.lib.format.read_magic(f)
+    read = {
+        (1, 0): np.lib.format.read_array_header_1_0,
+        (2, 0): np.lib.format.read_array_header_2_0,
+    }.get(version)
+    if read is None:  # a newer header version: numpy's own reader decides
+        return None
+    return read(f)[2]
+
+
+def _check_sleap_h5(path: Path) -> None:
+    """InputError naming what a file with a dataset `tracks` lacks to be SLEAP analysis HDF5."""
+    h5py = _h5py()
+    try:
+        with h5py.File(path, "r") as f:
+            keys = sorted(f.keys())
+            missing = [k for k in SLEAP_DATASETS if k not in f]
+            tracks = f["tracks"] if "tracks" in f else None
+            shape = tracks.shape if isinstance(tracks, h5py.Dataset) else None
+            n_nodes = f["node_names"].shape if "node_names" in f else None
+    except (OSError, ValueError) as e:
+        raise InputError(
+            f"cannot read {path} as HDF5 (unreadable or truncated): {_reason(e)}"
+        ) from None
+    problem = None
+    if missing:
+        problem = f"it has no {' or '.join(repr(k) for k in missing)}"
+    elif shape is None or len(shape) != 4 or shape[1] != 2:
+        problem = f"its 'tracks' has shape {list(shape) if shape else None}"
+    elif n_nodes is None or len(n_nodes) != 1 or n_nodes[0] != shape[2]:
+        problem = f"its 'node_names' does not name the {shape[2]} nodes of 'tracks'"
+    if problem:
+        raise InputError(
+            f"{path} is not a SLEAP analysis file: {problem} (it holds: {', '.join(keys)}); "
+            "SLEAP's analysis export holds 'tracks' [tracks, 2, nodes, frames], 'node_names' "
+            "and 'track_names'; keypoints of your own go in a dataset 'keypoints' [T, K, 2]"
+        )
 
 
 def _reason(e: BaseException) -> str:
@@ -178,6 +257,10 @@ def _k_of(kp: np.ndarray) -> int:
 
 
 def _read_npz(path: Path, episode: int | None) -> KeypointData:
+    if _numpy_kind(path) != "npz":
+        raise InputError(
+            f"{path} is an NPY file (one array), not an NPZ archive: pass --format npy or auto"
+        )
     try:
         with np.load(path, allow_pickle=False) as z:
             files = list(z.files)
@@ -185,6 +268,10 @@ def _read_npz(path: Path, episode: int | None) -> KeypointData:
                 raise InputError(
                     f"{path} has no array 'keypoints' (it holds: {', '.join(files) or 'nothing'})"
                 )
+            for key in ("keypoints", "names"):
+                if key in files:
+                    with z.zip.open(f"{key}.npy") as member:
+                        _refuse_objects(_npy_header_dtype(member) or "f8", f"'{key}' in {path}")
             kp = _as_float_array(z["keypoints"], f"'keypoints' in {path}")
             names = z["names"] if "names" in files else None
     except InputError:
@@ -198,8 +285,14 @@ def _read_npz(path: Path, episode: int | None) -> KeypointData:
 
 
 def _read_npy(path: Path, episode: int | None) -> KeypointData:
+    if _numpy_kind(path) != "npy":
+        raise InputError(f"{path} is an NPZ archive, not an NPY file: pass --format npz or auto")
     try:
+        with open(path, "rb") as f:
+            _refuse_objects(_npy_header_dtype(f) or "f8", f"the array in {path}")
         kp = np.load(path, allow_pickle=False)
+    except InputError:
+        raise
     except Exception as e:
         raise InputError(
             f"cannot read {path} as NPY (unreadable or truncated): {_reason(e)}"
@@ -391,4 +484,6 @@ def _read_dlc(path: Path, episode: int | None) -> KeypointData:
 def _read_sleap(path: Path, episode: int | None) -> KeypointData:
     if episode is not None:
         raise InputError("--episode applies to files with several episodes, not to SLEAP")
+    if path.suffix.lower() != ".slp":  # an analysis HDF5 file: what movement reads must be there
+        _check_sleap_h5(path)
     return _from_movement(_movement_load(path, "SLEAP"), path, "sleap")

@@ -138,7 +138,12 @@ def test_detect_format_by_content(tmp_path):
     assert detect_format(tmp_path / "a.csv") == "dlc"
     with h5py.File(tmp_path / "s.h5", "w") as f:
         f["tracks"] = np.zeros((1, 2, 3, 10))
+        f["node_names"] = np.array(["a", "b", "c"], dtype="S")
+        f["track_names"] = np.array(["m"], dtype="S")
     assert detect_format(tmp_path / "s.h5") == "sleap"
+    with open(tmp_path / "named.npz", "wb") as f:  # an NPY file under another name
+        np.save(f, chain(3))
+    assert detect_format(tmp_path / "named.npz") == "npy"
     with h5py.File(tmp_path / "o.h5", "w") as f:
         f["other"] = np.zeros(3)
     with pytest.raises(InputError, match="no dataset 'keypoints'.*other"):
@@ -224,3 +229,44 @@ def test_pose_formats_say_how_to_install_the_extra(tmp_path, monkeypatch):
     (tmp_path / "a.csv").write_text("scorer,dlc,dlc\nbodyparts,a,a\ncoords,x,y\n0,1,2\n")
     with pytest.raises(InputError, match=r"structure-learning\[pose\]"):
         read_keypoints(tmp_path / "a.csv")
+
+
+def test_a_text_file_named_npz_is_no_archive_and_no_pickle_is_loaded(tmp_path):
+    (tmp_path / "x.npz").write_text("frame,keypoint,x,y\n0,a,1,2\n")
+    (tmp_path / "y.npy").write_bytes(b"")
+    for name, fmt in (("x.npz", "auto"), ("x.npz", "npz"), ("x.npz", "npy"), ("y.npy", "auto")):
+        with pytest.raises(InputError, match="is not an NPZ/NPY archive") as e:
+            read_keypoints(tmp_path / name, format=fmt)
+        assert "allow_pickle" not in str(e.value) and "\n" not in str(e.value)
+
+
+class _Payload:
+    """Unpickling this would run code: it must never be loaded."""
+
+    def __reduce__(self):
+        return (print, ("this must never run",))
+
+
+def test_arrays_of_python_objects_are_refused_unread(tmp_path, capsys):
+    np.save(tmp_path / "o.npy", np.array([_Payload()], dtype=object), allow_pickle=True)
+    np.savez(tmp_path / "o.npz", keypoints=chain(3), names=np.array([_Payload()] * 4, object))
+    for name in ("o.npy", "o.npz"):
+        with pytest.raises(InputError, match="array of Python objects .* never loaded") as e:
+            read_keypoints(tmp_path / name)
+        assert "allow_pickle" not in str(e.value)
+    assert "this must never run" not in capsys.readouterr().out
+
+
+def test_a_file_whose_one_dataset_is_tracks_is_no_sleap_file(tmp_path):
+    with h5py.File(tmp_path / "t.h5", "w") as f:
+        f["tracks"] = np.zeros((3, 4))
+    for fmt in ("auto", "sleap"):
+        with pytest.raises(InputError, match="is not a SLEAP analysis file") as e:
+            read_keypoints(tmp_path / "t.h5", format=fmt)
+        assert "no 'node_names' or 'track_names' (it holds: tracks)" in str(e.value)
+    with h5py.File(tmp_path / "u.h5", "w") as f:  # the names, but tracks of another shape
+        f["tracks"] = np.zeros((3, 4))
+        f["node_names"] = np.array(["a"], dtype="S")
+        f["track_names"] = np.array([], dtype="S")
+    with pytest.raises(InputError, match="its 'tracks' has shape \\[3, 4\\]"):
+        read_keypoints(tmp_path / "u.h5")
