@@ -7,6 +7,10 @@
 
 Episodes of one shape are run through the model together, so a batch costs far less than the
 same episodes one by one. Input rules and clean-up: `structure_learning.inference.predictor`.
+
+Keypoints that stand still (moving no more than their own frame-to-frame jitter) show nothing
+about the links between them: such a pair's probability is at most `NO_EVIDENCE` and it is
+never a link, at any threshold; the result names them (`still`) and warns.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ import numpy as np
 
 RESULT_FORMAT = "structure-learning-prediction"
 RESULT_FORMAT_VERSION = 1
+#: the most a pair of two still keypoints gets: its motion says nothing for or against a link
+NO_EVIDENCE = 0.5
 
 
 class StructureWarning(UserWarning):
@@ -30,7 +36,9 @@ class StructureResult:
     """The inferred structure of one episode.
 
     probabilities: float [K, K], symmetric, zero diagonal. adjacency: uint8 [K, K], 1 where
-    the probability is at least `threshold`. names: K keypoint names.
+    the probability is at least `threshold`, except between two keypoints that both stand
+    still. names: K keypoint names. still: bool [K], the keypoints that move no more than their
+    own jitter (None: not measured).
     """
 
     names: list[str]
@@ -41,10 +49,14 @@ class StructureResult:
     checkpoint_sha256: str | None = None
     warnings: list[str] = field(default_factory=list)
     object_id: np.ndarray | None = None
+    still: np.ndarray | None = None
 
     @property
     def adjacency(self) -> np.ndarray:
         a = (self.probabilities >= self.threshold).astype(np.uint8)
+        if self.still is not None:  # no evidence between two still keypoints
+            s = np.asarray(self.still, dtype=bool)
+            a[s[:, None] & s[None, :]] = 0
         np.fill_diagonal(a, 0)
         return a
 
@@ -88,11 +100,15 @@ class StructureResult:
                 }
                 for i, j, p in self.edges
             ],
+            "still_keypoints": []
+            if self.still is None
+            else [n for n, s in zip(self.names, self.still) if s],
             "warnings": list(self.warnings),
         }
 
-    def summary(self, n_uncertain: int = 5, max_edges: int = 25) -> str:
-        """A few lines for people: the links and the most uncertain pairs."""
+    def summary(self, n_uncertain: int = 5, max_edges: int = 25, warnings: bool = True) -> str:
+        """A few lines for people: the links, the most uncertain pairs and (unless `warnings`
+        is false) the warnings the result should be read with."""
         k = len(self.names)
         edges = self.edges
         lines = [
@@ -106,6 +122,8 @@ class StructureResult:
         lines.append("most uncertain pairs:" if uncertain else "most uncertain pairs: none")
         for i, j, p in uncertain:
             lines.append(f"  {self.names[i]} - {self.names[j]}  p={p:.3f}")
+        if warnings:
+            lines += [f"warning: {message}" for message in self.warnings]
         return "\n".join(lines)
 
     def to_json(self, extra: dict | None = None) -> str:
@@ -156,7 +174,7 @@ def infer_structure(
     Returns a StructureResult, or a list of them for a batch. Raises InputError (a
     ValueError) with a one-line message for unusable input.
     """
-    from structure_learning.inference.predictor import load_predictor, prepare_keypoints
+    from structure_learning.inference.predictor import load_predictor, prepare_episode
     from structure_learning.inference.readers import InputError
 
     if not 0.0 <= float(threshold) <= 1.0:
@@ -165,30 +183,35 @@ def infer_structure(
     episodes, batched = _as_episodes(keypoints)
     if not episodes:
         return []
-    clean, notes = [], []
+    clean, notes, stills = [], [], []
     for n, e in enumerate(episodes):
         try:
-            x, w = prepare_keypoints(e, names, predictor.min_frames)
+            x, w, still = prepare_episode(e, names, predictor.min_frames)
         except InputError as err:
             if batched:
                 raise InputError(f"episode {n}: {err}") from None
             raise
         clean.append(x)
         notes.append(w)
+        stills.append(still)
     probs = predictor.probabilities(clean)
     results = []
-    for x, p, w in zip(clean, probs, notes):
+    for x, p, w, still in zip(clean, probs, notes, stills):
         for message in w:
             warnings.warn(message, StructureWarning, stacklevel=2)
+        p = np.array(p, dtype=np.float64)
+        both = still[:, None] & still[None, :]
+        p[both] = np.minimum(p[both], NO_EVIDENCE)
         results.append(
             StructureResult(
                 names=list(names) if names is not None else [str(i) for i in range(x.shape[1])],
-                probabilities=np.asarray(p, dtype=np.float64),
+                probabilities=p,
                 threshold=float(threshold),
                 model=predictor.name,
                 checkpoint=predictor.checkpoint,
                 checkpoint_sha256=predictor.sha256,
                 warnings=w,
+                still=still,
             )
         )
     return results if batched else results[0]

@@ -254,7 +254,7 @@ def _predict_one(args) -> int:
             plot_structure(result, clean, args.plot)
     except (OSError, ValueError) as e:
         return _fail(f"cannot write the output: {str(e).splitlines()[0]}")
-    print(result.summary())
+    print(result.summary(warnings=False))  # the warnings went to stderr above
     if args.out:
         print(f"wrote {args.out}")
     if args.plot:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 
@@ -10,6 +12,7 @@ def plot_structure(result, keypoints: np.ndarray, path, title: str | None = None
     probability (pairs just under the threshold dashed), and save it to `path` (PNG, SVG...).
 
     result: an `api.StructureResult`; keypoints: the clean [T, K, 2] it was inferred from.
+    The folder of `path` is made if it does not exist.
     """
     import matplotlib
 
@@ -27,13 +30,13 @@ def plot_structure(result, keypoints: np.ndarray, path, title: str | None = None
     first = x[0]
     iu, ju = np.triu_indices(k, 1)
     pu = p[iu, ju]
-    near = (pu >= 0.5 * result.threshold) & (pu < result.threshold)
+    links = result.adjacency[iu, ju] > 0  # no link between two keypoints that stand still
+    near = (pu >= 0.5 * result.threshold) & ~links
     if near.any():
         segs = np.stack([first[iu[near]], first[ju[near]]], 1)
         ax.add_collection(
             LineCollection(segs, colors=cmap(pu[near]), linestyles="--", lw=1.0, zorder=2)
         )
-    links = pu >= result.threshold
     if links.any():
         segs = np.stack([first[iu[links]], first[ju[links]]], 1)
         ax.add_collection(LineCollection(segs, colors=cmap(pu[links]), lw=3.0, zorder=3))
@@ -53,5 +56,6 @@ def plot_structure(result, keypoints: np.ndarray, path, title: str | None = None
         fontsize=10,
     )
     fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)

@@ -1,21 +1,26 @@
 """From a user's keypoints to link probabilities: input checks, clean-up, the models that run.
 
     prepare_keypoints(keypoints [T, K, D], names) -> (clean [T, K, D], warnings)
+    prepare_episode(keypoints, names) -> (clean, warnings, still [K])
     load_predictor(model=NAME | checkpoint=PATH) -> Predictor
     Predictor.probabilities(list of [T, K, D]) -> list of [K, K]
 
-Input rules (each broken one is an `InputError` with a one-line message):
-shape [T, K, D] with D = 2 (image or plane x-y) or 3 (x-y-z of a 3-D tracker), K >= 2 and T >= MIN_FRAMES (a packaged model may ask for more); finite
-values or NaN for missing ones; no keypoint missing in every frame. Missing values are filled
-by linear interpolation over time (held at the ends), with a warning that says how many; a
-keypoint that never moves gets a warning that its links cannot be identified. Positions are
-centred and scaled to unit RMS spread, so units, offset and scale do not matter.
+Input rules (each broken one is an `InputError` with a one-line message): shape [T, K, D]
+with D = 2 (image or plane x-y) or 3 (x-y-z of a 3-D tracker), K >= 2 and T >= MIN_FRAMES (a
+packaged model may ask for more); finite values or NaN for missing ones; no keypoint missing in
+every frame. Missing values are filled by linear interpolation over time (held at the ends),
+with a warning that says how many. A keypoint that stands still (it moves no more than its own
+frame-to-frame jitter, `structure_learning.models.rigidity.still_keypoints`; any units, T and
+D) gets a warning, and a scene in which every keypoint does gets one that says there is too
+little motion to tell anything. Positions are centred and scaled to unit RMS spread, so units,
+offset and scale do not matter.
 
 Models: `rigidity` and `rigidity_tree` (physics baselines, no training, any T and K, 2-D or
-3-D) and packaged trained models (those that read positions only, such as `relational`, take
-3-D keypoints as well; the feature models of the thesis read x-y) (`structure_learning.inference.packaged`). A trained model sees sequences of
-the length it was trained on: longer inputs are cut into overlapping windows whose
-probabilities are averaged, shorter ones are resampled (linear interpolation) to that length.
+3-D) and packaged trained models (`structure_learning.inference.packaged`; those that read
+positions only, such as `relational`, take 3-D keypoints as well; the feature models of the
+thesis read x-y). A trained model sees sequences of the length it was trained on: longer inputs
+are cut into overlapping windows whose probabilities are averaged, shorter ones are resampled
+(linear interpolation) to that length.
 """
 
 from __future__ import annotations
@@ -43,6 +48,17 @@ def prepare_keypoints(
 
     T' = T less leading and trailing frames in which every keypoint is missing.
     """
+    x, warnings, _ = prepare_episode(keypoints, names, min_frames)
+    return x, warnings
+
+
+def prepare_episode(
+    keypoints, names: list[str] | None = None, min_frames: int = MIN_FRAMES
+) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """`prepare_keypoints` and which keypoints stand still: (clean [T', K, D], warnings, bool
+    [K]). A keypoint stands still when it moves no more than its own frame-to-frame jitter
+    (`structure_learning.models.rigidity.still_keypoints`, measured on the frames where it was
+    seen, before any gap is filled)."""
     try:
         x = np.array(keypoints, dtype=np.float64)
     except (TypeError, ValueError):
@@ -90,16 +106,36 @@ def prepare_keypoints(
         t = x.shape[0]
     if t < min_frames:
         raise InputError(f"need at least {min_frames} frames; got {t}")
+    from structure_learning.models.rigidity import still_keypoints
+
+    still = still_keypoints(x)  # NaN where missing: the jitter of observed frames only
     if missing.any():
         warnings.append(_fill_missing(x, missing, names))
-    motion = np.linalg.norm(x - x.mean(axis=0), axis=2).max(axis=0)  # [K]
-    spread = np.sqrt(np.mean((x - x.mean(axis=(0, 1))) ** 2) * x.shape[-1])
-    still = np.flatnonzero(motion <= 1e-6 * max(spread, 1e-300))
-    for i in still:
-        warnings.append(
-            f"keypoint '{names[i]}' never moves: its links cannot be identified from its own motion"
-        )
-    return x, warnings
+    warnings += _motion_warnings(still, names)
+    return x, warnings, still
+
+
+def _motion_warnings(still: np.ndarray, names: list[str]) -> list[str]:
+    """The warnings for keypoints that stand still within their own jitter."""
+    if still.all():
+        return [
+            "too little motion to tell anything: every keypoint stands still (it moves no more "
+            "than its own frame-to-frame jitter), so no pair shows evidence for or against a "
+            "link and no link is claimed"
+        ]
+    idx = np.flatnonzero(still)
+    if idx.size == 1:
+        return [
+            f"keypoint {_list_names(names, idx)} stands still (it moves no more than its own "
+            "frame-to-frame jitter): its links rest on the motion of the keypoints around it"
+        ]
+    if idx.size:
+        return [
+            f"keypoints {_list_names(names, idx)} stand still (they move no more than their own "
+            "frame-to-frame jitter): no link between two of them is claimed, and their links to "
+            "moving keypoints rest on those keypoints' motion"
+        ]
+    return []
 
 
 def _list_names(names: list[str], idx: np.ndarray, most: int = 5) -> str:

@@ -95,3 +95,82 @@ def test_the_default_model_keeps_two_objects_of_one_scene_apart():
     for s in range(4):
         scene = np.concatenate([chain(3, seed=s), chain(4, seed=s + 20, base=(6.0, 0.0))], 1)
         np.testing.assert_array_equal(infer_structure(scene).adjacency, truth)
+
+
+def _still_points(dim=2, seed=0):
+    """Six points that stand still under 1 % jitter (of the scene's size), 200 frames."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(0, 1, (1, 6, dim)) + rng.normal(0, 0.01, (200, 6, dim))
+
+
+@pytest.mark.parametrize("model", ["relational", "rigidity", "rigidity_tree"])
+def test_a_scene_without_motion_warns_and_claims_no_link(model):
+    with pytest.warns(StructureWarning, match="too little motion to tell anything"):
+        r = infer_structure(_still_points(), model=model)
+    assert len(r.warnings) == 1 and "too little motion" in r.warnings[0]
+    assert r.probabilities.max() < 0.9 and r.edges == [] and r.adjacency.sum() == 0
+    assert "warning: too little motion to tell anything" in r.summary()
+    doc = r.to_dict()
+    assert doc["warnings"] == r.warnings and doc["still_keypoints"] == r.names
+    # no link at any threshold: the motion shows nothing for or against one
+    with pytest.warns(StructureWarning, match="too little motion"):
+        low = infer_structure(_still_points(), model=model, threshold=0.01)
+    assert low.adjacency.sum() == 0
+
+
+def test_the_default_model_would_link_still_points_without_the_motion_check():
+    """What the check prevents: the network itself, handed the six still points, is sure of
+    links that nothing in their motion supports."""
+    from structure_learning.inference.predictor import load_predictor, prepare_keypoints
+
+    x, _ = prepare_keypoints(_still_points())
+    assert load_predictor().probabilities([x])[0].max() >= 0.9
+
+
+def test_a_still_scene_in_3d_and_in_other_units_warns_too():
+    for x in (_still_points(dim=3, seed=1), 1000 * _still_points(seed=2) + 5):
+        with pytest.warns(StructureWarning, match="too little motion"):
+            r = infer_structure(x, model="rigidity")
+        assert r.edges == []
+
+
+def test_a_moving_chain_keeps_its_links_and_gets_no_motion_warning():
+    x = chain(3, t=200) + np.random.default_rng(0).normal(0, 0.01, (200, 4, 2))
+    for model in ("relational", "rigidity_tree"):
+        r = infer_structure(x, model=model)
+        assert r.warnings == [] and r.to_dict()["still_keypoints"] == []
+        np.testing.assert_array_equal(r.adjacency, chain_adjacency(3))
+
+
+def test_a_still_pivot_keeps_its_link_to_the_moving_arm():
+    # a pendulum's pivot stands still within its noise; the link to the first joint rests on
+    # that joint's motion and is kept
+    x = chain(3, t=200, seed=3)
+    x = x - x[:, :1]  # seen from its base: the base stays at 0, the arm swings about it
+    x = x + np.random.default_rng(1).normal(0, 0.003, x.shape)
+    with pytest.warns(StructureWarning, match="stands still"):
+        r = infer_structure(x, model="rigidity_tree")
+    assert r.still.tolist() == [True, False, False, False]
+    assert len(r.warnings) == 1 and r.warnings[0].startswith("keypoint '0' stands still")
+    np.testing.assert_array_equal(r.adjacency, chain_adjacency(3))
+
+
+def test_the_motion_check_costs_little_next_to_the_model():
+    import time
+
+    from structure_learning.data.synthetic import side_by_side_chains
+    from structure_learning.inference.predictor import load_predictor
+    from structure_learning.models.rigidity import still_keypoints
+
+    x = side_by_side_chains(100, 200, per_chain=10)  # ten chains on fixed bases
+    predictor = load_predictor()
+    with pytest.warns(StructureWarning, match="and 5 more stand still"):
+        infer_structure(x, predictor=predictor)  # warm up
+        start = time.process_time()
+        infer_structure(x, predictor=predictor)
+        whole = time.process_time() - start
+    start = time.process_time()
+    for _ in range(10):
+        still_keypoints(x)
+    check = (time.process_time() - start) / 10
+    assert check < 0.05 * whole, (check, whole)

@@ -8,6 +8,7 @@ from structure_learning.inference.predictor import (
     MIN_FRAMES,
     load_predictor,
     normalise,
+    prepare_episode,
     prepare_keypoints,
 )
 from structure_learning.inference.readers import InputError
@@ -76,10 +77,30 @@ def test_empty_leading_frames_are_dropped():
 def test_still_keypoint_warns():
     x = chain(3)
     x[:, 0] = [1.0, 2.0]
-    _, warnings = prepare_keypoints(x, names=list("abcd"))
+    _, warnings, still = prepare_episode(x, names=list("abcd"))
+    assert still.tolist() == [True, False, False, False]
     assert warnings == [
-        "keypoint 'a' never moves: its links cannot be identified from its own motion"
+        "keypoint 'a' stands still (it moves no more than its own frame-to-frame jitter): its "
+        "links rest on the motion of the keypoints around it"
     ]
+    # under noise too: two keypoints that jitter about fixed places
+    x[:, 1] = [3.0, 1.0]
+    x[:, :2] += np.random.default_rng(0).normal(0, 0.01, (x.shape[0], 2, 2))
+    _, warnings, still = prepare_episode(x, names=list("abcd"))
+    assert still.tolist() == [True, True, False, False]
+    assert warnings[0].startswith("keypoints 'a', 'b' stand still")
+    assert "no link between two of them is claimed" in warnings[0]
+
+
+def test_missing_frames_do_not_make_a_still_keypoint_move():
+    # a still keypoint with a gap: the straight line filled in has no jitter, which must not
+    # count against the jitter of the frames that were seen
+    rng = np.random.default_rng(2)
+    x = chain(3, t=200)
+    x[:, 0] = [1.0, 2.0] + rng.normal(0, 0.01, (200, 2))
+    x[20:150, 0] = np.nan
+    _, _, still = prepare_episode(x)
+    assert still.tolist() == [True, False, False, False]
 
 
 def test_units_offset_and_scale_do_not_matter():
