@@ -3,7 +3,7 @@
     python -m arms dataset=fixed episodes_per_structure=5 out=PATH.h5   # generate (Hydra app)
     python -m arms list                                                   # families
     python -m arms merge SHARD.h5... out=PATH.h5 [overwrite=true]         # combine shards
-    python -m arms combine FILE.h5... out=PATH.h5 [overwrite=true]        # several files as one
+    python -m arms combine FILE.h5... out=PATH.h5 [overwrite=true] [lift=true]  # files as one
     python -m arms render PATH.h5 --episode I --out FILE.png|gif|mp4      # look at an episode
 
 Bad input gives one line on stderr and exit code 2.
@@ -41,12 +41,13 @@ def _files_out(args: list[str]) -> tuple[list[str], dict[str, str], set[str]]:
     return files, opts, set(opts) - {"out", "overwrite"}
 
 
-def _write_files(fn, files: list[str], opts: dict[str, str]):
-    """fn(files, out, overwrite=...) with a UserError as one line and exit code 2."""
+def _write_files(fn, files: list[str], opts: dict[str, str], **kwargs):
+    """fn(files, out, overwrite=..., **kwargs) with a UserError as one line and exit code 2."""
     from arms.dataset import UserError
 
     try:
-        return fn(files, opts["out"], overwrite=opts.get("overwrite", "false").lower() == "true")
+        overwrite = opts.get("overwrite", "false").lower() == "true"
+        return fn(files, opts["out"], overwrite=overwrite, **kwargs)
     except UserError as err:
         _fail(str(err))
 
@@ -66,9 +67,11 @@ def _combine(args: list[str]) -> None:
     from arms.dataset import combine
 
     files, opts, unknown = _files_out(args)
-    if unknown or len(files) < 2 or "out" not in opts:
-        _fail("usage: python -m arms combine FILE.h5 FILE.h5 [...] out=PATH.h5 [overwrite=true]")
-    print(f"wrote {_write_files(combine, files, opts)}")
+    usage = "python -m arms combine FILE.h5 FILE.h5 [...] out=PATH.h5 [overwrite=true] [lift=true]"
+    if unknown - {"lift"} or len(files) < 2 or "out" not in opts:
+        _fail(f"usage: {usage}")
+    lift = opts.get("lift", "false").lower() == "true"
+    print(f"wrote {_write_files(combine, files, opts, lift=lift)}")
 
 
 def _render(args: list[str]) -> None:

@@ -803,11 +803,12 @@ def _padded(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def combine(files: list[str], out: str, overwrite: bool = False) -> Path:
+def combine(files: list[str], out: str, overwrite: bool = False, lift: bool = False) -> Path:
     """Several dataset files (e.g. fixed and dynamic link lengths) as one, for training on all
     of them: episodes one file after the other, keypoints and links padded to the largest K and
     E, each split (those every file has) the union of the files' parts. Arrays that not every
-    file has are left out. The files must agree on T and on the dimension D."""
+    file has are left out. The files must agree on T and on the dimension D, or with `lift`
+    planar (2-D) files join spatial (3-D) ones as the plane z = 0 of x-y-z keypoints."""
     outp = Path(out)
     check_output(outp, overwrite)
     if len(files) < 2:
@@ -820,10 +821,13 @@ def combine(files: list[str], out: str, overwrite: bool = False) -> Path:
             raise UserError(str(err)) from None
     shapes = {p["keypoints"].shape[1] for p in parts}
     dims = {int(p.attrs["dim"]) for p in parts}
+    if lift and dims == {2, 3}:
+        parts = [_lifted(p) if int(p.attrs["dim"]) == 2 else p for p in parts]
+        dims = {3}
     if len(shapes) > 1 or len(dims) > 1:
         raise UserError(
             f"the files differ in frames T ({sorted(shapes)}) or dimension D ({sorted(dims)}); "
-            "only files of one T and D combine"
+            "only files of one T and D combine (lift=true: 2-D files as z = 0 of 3-D ones)"
         )
     names = [k for k in parts[0].arrays if all(k in p.arrays for p in parts)]
     arrays = {}
@@ -856,6 +860,15 @@ def combine(files: list[str], out: str, overwrite: bool = False) -> Path:
         sort_keys=True,
     )
     return write_episodes(outp, Episodes(arrays=arrays, splits=splits, attrs=attrs), overwrite=True)
+
+
+def _lifted(ep: Episodes) -> Episodes:
+    """A planar file's episodes as x-y-z keypoints on the plane z = 0 (NaN stays NaN)."""
+    kp = np.asarray(ep["keypoints"])
+    z = np.where(np.isnan(kp[..., :1]), np.nan, 0.0).astype(kp.dtype)
+    arrays = {**ep.arrays, "keypoints": np.concatenate([kp, z], axis=-1)}
+    arrays.pop("keypoints_world", None)  # a camera file's world keypoints would differ in D
+    return Episodes(arrays=arrays, splits=ep.splits, attrs={**ep.attrs, "dim": 3})
 
 
 def regenerate(path: str | os.PathLike, index: int) -> Episode:

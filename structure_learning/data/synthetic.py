@@ -398,3 +398,97 @@ def structureless_scenes(
     make = STRUCTURELESS_SCENES[kind]
     scenes = [make(k=k, t=t, dim=dim, seed=[seed, i]) for i in range(n)]
     return np.stack([s[0] for s in scenes]), np.stack([s[1] for s in scenes])
+
+
+def structureless_episodes(
+    n_per_kind: int = 200, t: int = 200, dim: int = 2, seed: int = 0, k=(3, 12)
+) -> Episodes:
+    """A dataset file's episodes of the `STRUCTURELESS_SCENES` (no structure, or independent
+    small rigid bodies whose pairs are all linked), `n_per_kind` of each kind with K uniform in
+    `k`, each scene scaled by a random size (0.2-5) and moved, splits seen and unseen alike (one
+    random 80/10/10 cut: the kinds have no topology to hold out)."""
+    rng = np.random.default_rng([seed, 0x5CE])
+    scenes = []
+    for kind, make in STRUCTURELESS_SCENES.items():
+        for i in range(n_per_kind):
+            kk = int(rng.integers(k[0], k[1] + 1))
+            x, a = make(k=kk, t=t, dim=dim, seed=[seed, i, len(scenes)])
+            x = x * rng.uniform(0.2, 5.0) + rng.uniform(-2.0, 2.0, size=dim)
+            scenes.append((kind, x.astype(np.float32), a))
+    n, k_max = len(scenes), max(s[1].shape[1] for s in scenes)
+    pairs = [np.argwhere(np.triu(a, 1)) for _, _, a in scenes]
+    e_max = max(1, max(len(p) for p in pairs))
+    keypoints = np.full((n, t, k_max, dim), np.nan, np.float32)
+    adjacency = np.zeros((n, k_max, k_max), np.uint8)
+    object_id = np.full((n, k_max), -1, np.int16)
+    links = np.full((n, e_max, 2), -1, np.int16)
+    link_length = np.full((n, t, e_max), np.nan, np.float32)
+    n_keypoints = np.zeros(n, np.int16)
+    for e, ((_, x, a), p) in enumerate(zip(scenes, pairs)):
+        kk = x.shape[1]
+        keypoints[e, :, :kk] = x
+        adjacency[e, :kk, :kk] = a
+        n_keypoints[e] = kk
+        object_id[e, :kk] = _components(a)
+        links[e, : len(p)] = p
+        if len(p):
+            link_length[e, :, : len(p)] = np.linalg.norm(x[:, p[:, 0]] - x[:, p[:, 1]], axis=-1)
+    idx = rng.permutation(n)
+    cut = {"train": idx[: 8 * n // 10], "val": idx[8 * n // 10 : 9 * n // 10],
+           "test": idx[9 * n // 10 :]}  # fmt: skip
+    kinds = np.array([s[0] for s in scenes], dtype=object)
+    return Episodes(
+        arrays={
+            "keypoints": keypoints,
+            "adjacency": adjacency,
+            "n_keypoints": n_keypoints,
+            "object_id": object_id,
+            "structure": kinds,
+            "substructure": kinds,
+            "n_links": np.array([len(p) for p in pairs], np.int16),
+            "links": links,
+            "link_length": link_length,
+            "seed": np.arange(n, dtype=np.int64) + seed * 100_000,
+        },
+        splits={"seen": cut, "unseen": cut},
+        attrs={
+            "config": f"structureless scenes: structure_learning.data.synthetic, seed {seed}",
+            "versions": "",
+            "dim": dim,
+            "motion": "planar" if dim == 2 else "spatial",
+        },
+    )
+
+
+def _components(adjacency: np.ndarray) -> np.ndarray:
+    """Object id of every keypoint: the connected parts of the adjacency."""
+    from scipy.sparse.csgraph import connected_components
+
+    return connected_components(adjacency, directed=False)[1].astype(np.int16)
+
+
+def main(argv=None) -> int:
+    """`python -m structure_learning.data.synthetic OUT.h5 [--dim 2|3] [--per-kind N]
+    [--seed S]`: a dataset file of structureless scenes (`structureless_episodes`)."""
+    import argparse
+    import sys
+
+    from arms.schema import write_episodes
+
+    ap = argparse.ArgumentParser(prog="python -m structure_learning.data.synthetic")
+    ap.add_argument("out")
+    ap.add_argument("--dim", type=int, default=2, choices=(2, 3))
+    ap.add_argument("--per-kind", type=int, default=200)
+    ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    if args.per_kind < 1 or args.frames < 16:
+        print("error: --per-kind must be at least 1 and --frames at least 16", file=sys.stderr)
+        return 2
+    eps = structureless_episodes(args.per_kind, args.frames, args.dim, args.seed)
+    print(f"wrote {write_episodes(args.out, eps, overwrite=True)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -178,3 +178,25 @@ def test_combine_joins_files_and_their_splits(datasets, tmp_path, monkeypatch, c
         for part in ("train", "val", "test"):
             expected = np.concatenate([a.split(split, part), b.split(split, part) + n])
             np.testing.assert_array_equal(both.split(split, part), expected)
+
+
+def test_combine_lifts_planar_files_into_the_plane_of_spatial_ones(
+    datasets, tmp_path, monkeypatch, capsys
+):
+    """lift=true: a planar file joins a 3-D one as x-y-z keypoints with z = 0 (NaN kept)."""
+    from arms.schema import read_episodes
+
+    out = tmp_path / "lifted.h5"
+    rc, _, err = run_main(
+        monkeypatch, capsys, "combine", str(datasets["fixed"]), str(datasets["spatial_fixed"]),
+        f"out={out}", "lift=true",
+    )  # fmt: skip
+    assert rc == 0, err
+    a, b, both = (read_episodes(p) for p in (datasets["fixed"], datasets["spatial_fixed"], out))
+    assert both.attrs["dim"] == 3 and both["keypoints"].shape[-1] == 3
+    n, k = len(a), a["keypoints"].shape[2]
+    np.testing.assert_array_equal(both["keypoints"][:n, :, :k, :2], a["keypoints"])
+    z = both["keypoints"][:n, :, :k, 2]
+    assert np.array_equal(np.isnan(z), np.isnan(a["keypoints"][..., 0])) and np.nanmax(abs(z)) == 0
+    kb = b["keypoints"].shape[2]
+    np.testing.assert_array_equal(both["keypoints"][n:, :, :kb], b["keypoints"])
