@@ -18,6 +18,7 @@ import argparse
 import os
 import sys
 import warnings
+from pathlib import Path
 
 from structure_learning import __version__
 
@@ -25,11 +26,15 @@ EXIT_INPUT = 2
 FORMATS = ("auto", "npz", "npy", "csv", "h5", "dlc", "sleap")  # = io.FORMATS, kept import-free
 
 
+PREFIX = "structure-learning: error: "  # every error of the command starts so
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with usage errors as one line on stderr (exit code 2)."""
+    """argparse with usage errors as one line on stderr (exit code 2), in the format of every
+    other error of the command (`_fail`)."""
 
     def error(self, message: str):
-        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+        self.exit(EXIT_INPUT, f"{PREFIX}{message} (see {self.prog} --help)\n")
 
 
 def _probability(text: str) -> float:
@@ -134,8 +139,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _fail(message: str) -> int:
-    print(f"structure-learning: error: {message}", file=sys.stderr)
+    print(f"{PREFIX}{message}", file=sys.stderr)
     return EXIT_INPUT
+
+
+def _reason(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return text[0] if text else type(e).__name__
+
+
+def _make_folder_of(path: str) -> None:
+    """Make the folder `path` goes in, where it does not exist; OSError (one line) where a
+    file stands in its way."""
+    for parent in Path(path).parents:  # the nearest first
+        if parent.exists():
+            if not parent.is_dir():
+                raise OSError(f"{parent} is a file, not a folder")
+            break
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
 
 
 def _predict(args) -> int:
@@ -173,11 +194,13 @@ def _predict_many(args) -> int:
     try:
         files = expand_inputs(args.input)
         outputs = output_paths(files, args.out_dir)
+        if os.path.exists(args.out_dir) and not os.path.isdir(args.out_dir):
+            raise OSError(f"{args.out_dir} is a file")
         os.makedirs(args.out_dir, exist_ok=True)
     except InputError as e:
         return _fail(str(e))
     except OSError as e:
-        return _fail(f"cannot make the folder {args.out_dir}: {str(e).splitlines()[0]}")
+        return _fail(f"cannot make the folder {args.out_dir}: {_reason(e)}")
     options = PredictOptions(
         model=args.model,
         checkpoint=args.checkpoint,
@@ -197,7 +220,7 @@ def _predict_many(args) -> int:
         if error is None:
             print(f"{path}: {note} -> {outputs[path]}", flush=True)
         else:
-            print(f"structure-learning: error: {path}: {error}", file=sys.stderr, flush=True)
+            print(f"{PREFIX}{path}: {error}", file=sys.stderr, flush=True)
         if tty:
             rate = count[0] / max(time.monotonic() - start, 1e-9)
             left = (len(outputs) - count[0]) / rate
@@ -245,15 +268,19 @@ def _predict_one(args) -> int:
     result.object_id = data.object_id
     for message in result.warnings:
         print(f"warning: {message}", file=sys.stderr)
-    try:
-        if args.out:
-            source = {"path": data.source, "format": data.format, "n_frames": int(clean.shape[0])}
-            with open(args.out, "w") as f:
-                f.write(result.to_json({"input": source}))
-        if args.plot:
+    if args.out:  # its folder is made where it does not exist (and the picture's below)
+        source = {"path": data.source, "format": data.format, "n_frames": int(clean.shape[0])}
+        try:
+            _make_folder_of(args.out)
+            Path(args.out).write_text(result.to_json({"input": source}))
+        except OSError as e:
+            return _fail(f"cannot write {args.out}: {_reason(e)}")
+    if args.plot:
+        try:
+            _make_folder_of(args.plot)
             plot_structure(result, clean, args.plot)
-    except (OSError, ValueError) as e:
-        return _fail(f"cannot write the output: {str(e).splitlines()[0]}")
+        except (OSError, ValueError) as e:
+            return _fail(f"cannot write the picture {args.plot}: {_reason(e)}")
     print(result.summary(warnings=False))  # the warnings went to stderr above
     if args.out:
         print(f"wrote {args.out}")

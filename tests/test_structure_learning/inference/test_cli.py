@@ -240,3 +240,74 @@ def test_cli_formats_match_the_readers():
     from structure_learning.inference import readers as io
 
     assert cli.FORMATS == io.FORMATS
+
+
+# -- every error in one format; folders for the outputs; scenes without motion ----------------
+
+PREFIX = "structure-learning: error: "
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["predict", "{f}", "--threshold", "2"], "argument --threshold: 2 is not a probability"),
+        (["predict", "{f}", "--threshold", "x"], "argument --threshold: 'x' is not a number"),
+        (["predict", "{f}", "--jobs", "0"], "argument --jobs: 0 is not at least 1"),
+        (["predict"], "the following arguments are required: INPUT"),
+        (["nonsense"], "invalid choice: 'nonsense'"),
+        (["predict", "{f}", "--model", "nonsense"], "unknown model 'nonsense'"),
+        (["predict", "{d}/missing.npz"], "file not found"),
+        (["predict", "{d}/x.npz"], "is not an NPZ/NPY archive"),
+        (["predict", "{d}/tracks.h5"], "is not a SLEAP analysis file"),
+        (["predict", "{f}", "--out", "{d}/blocker/r.json"], "blocker is a file, not a folder"),
+        (["predict", "{f}", "--plot", "{d}/blocker/r.png"], "blocker is a file, not a folder"),
+        (["predict", "{f}", "--plot", "{d}/r.xyz", "--model", "rigidity"], "cannot write the pic"),
+        (["predict", "{f}", "{f}", "--out-dir", "{d}/blocker"], "blocker is a file"),
+        (["export", "{f}", "--out", "{d}/m.pt"], "neither a training run folder"),
+    ],
+)
+def test_every_error_is_one_line_in_one_format(argv, words, chain_file, tmp_path, capsys):
+    import h5py
+
+    (tmp_path / "x.npz").write_text("frame,keypoint,x,y\n0,a,1,2\n")  # text, not an archive
+    with h5py.File(tmp_path / "tracks.h5", "w") as f:
+        f["tracks"] = np.zeros((3, 4))
+    (tmp_path / "blocker").write_text("")
+    args = [a.format(f=chain_file, d=tmp_path) for a in argv]
+    rc, _, err = run(args, capsys)
+    assert_one_line_error(rc, err, words)
+    assert err.startswith(PREFIX), err
+    assert "allow_pickle" not in err and "axes don't match" not in err
+
+
+def test_out_and_plot_make_their_folders(chain_file, tmp_path, capsys):
+    out, pic = tmp_path / "new" / "deep" / "r.json", tmp_path / "newdir" / "out.png"
+    rc, stdout, err = run(["predict", chain_file, "--out", out, "--plot", pic], capsys)
+    assert rc == 0, err
+    assert json.loads(out.read_text())["model"] == "relational"
+    assert pic.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"wrote {out}" in stdout and f"wrote {pic}" in stdout
+
+
+def test_a_scene_without_motion_says_so_everywhere(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 1, (1, 6, 2)) + rng.normal(0, 0.01, (200, 6, 2))
+    np.save(tmp_path / "still.npy", x)
+    rc, stdout, err = run(
+        [
+            "predict",
+            tmp_path / "still.npy",
+            "--out",
+            tmp_path / "r.json",
+            "--plot",
+            tmp_path / "p.png",
+        ],
+        capsys,
+    )
+    assert rc == 0
+    assert err.startswith("warning: too little motion to tell anything") and err.count("\n") == 1
+    assert "6 keypoints, 0 links" in stdout
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert doc["edges"] == [] and np.max(doc["probabilities"]) < 0.9
+    assert doc["still_keypoints"] == [str(i) for i in range(6)]
+    assert doc["warnings"][0].startswith("too little motion to tell anything")
