@@ -289,20 +289,64 @@ def _predict_one(args) -> int:
     return 0
 
 
+def _scores(metrics: dict, threshold) -> str:
+    """'test F1 0.982 (precision 0.980, recall 0.983; AP 0.999; 41880 pairs at p >= 0.5)'."""
+
+    def num(key):
+        v = metrics.get(key)
+        return f"{v:.3f}" if isinstance(v, (int, float)) else "?"
+
+    parts = [f"precision {num('precision')}", f"recall {num('recall')}"]
+    extra = [f"AP {num('ap')}"] if "ap" in metrics else []
+    pairs = metrics.get("n_pairs")
+    cut = f"at p >= {threshold:g}" if isinstance(threshold, (int, float)) else ""
+    extra.append(" ".join(x for x in (f"{pairs} pairs" if pairs else "", cut) if x))
+    return f"test F1 {num('f1')} ({', '.join(parts)}; {'; '.join(e for e in extra if e)})"
+
+
+def _packaged_lines(info: dict, sha256: str | None) -> list[str]:
+    """What a packaged file's record says: its test figures, on what data, and its command."""
+    from structure_learning.inference.packaged import recipe_command, tested_on
+
+    card = info.get("card") or {}
+    lines = []
+    runs = [("", info.get("train_command", ""), info.get("metrics") or {})]
+    projected = card.get("projected")
+    if isinstance(projected, dict):
+        runs.append(
+            ("projected weights: ", projected.get("train_command", ""), projected.get("metrics"))
+        )
+    for label, command, metrics in runs:
+        if metrics and metrics.get("f1") is not None:
+            where = tested_on(command, card, sha256)
+            on = f" on {where}" if where else " (the record does not say on which data)"
+            lines.append(f"{label}{_scores(metrics, card.get('threshold'))}{on}")
+        else:
+            lines.append(f"{label}no test figures in the file's record")
+        if command:
+            lines.append(f"{'  ' if label else ''}trained by: {recipe_command(command, sha256)}")
+    return lines
+
+
 def _models(args) -> int:
     from structure_learning.inference.predictor import available_models, load_predictor
     from structure_learning.inference.readers import InputError
 
+    pad = " " * 27
     for row in available_models():
-        line = f"{row['name']:<16} {row['kind']:<9} {row['description']}"
-        if row["kind"] == "packaged":
-            try:
-                info = load_predictor(model=row["name"]).info
-                f1 = info["metrics"].get("f1")
-                line = f"{row['name']:<16} {row['kind']:<9} test F1 {f1:.3f}" if f1 else line
-            except InputError as e:
-                line = f"{row['name']:<16} unusable  {e}"
-        print(line)
+        head = f"{row['name']:<16} {row['kind']:<9} "
+        if row["kind"] == "physics":
+            print(f"{head}{row['role']}".rstrip())
+            print(f"{pad}{row['description']}")
+            continue
+        try:
+            predictor = load_predictor(model=row["name"])
+        except InputError as e:
+            print(f"{row['name']:<16} unusable  {e}")
+            continue
+        print(f"{head}{row['role']}")
+        for line in _packaged_lines(predictor.info, predictor.sha256):
+            print(f"{pad}{line}")
     return 0
 
 

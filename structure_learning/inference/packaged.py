@@ -161,7 +161,7 @@ def _check_content(content, path: Path) -> PackagedModel:
     return PackagedModel(
         model=name,
         model_kwargs=dict(content["model_kwargs"]),
-        feature_config=dict(content["feature_config"]),
+        feature_config={**FEATURES_BEFORE_THEIR_FIELD, **content["feature_config"]},
         state_dict=dict(content["state_dict"]),
         input=dict(content.get("input") or {}),
         train_command=str(content.get("train_command", "")),
@@ -170,6 +170,87 @@ def _check_content(content, path: Path) -> PackagedModel:
         path=str(path),
         sha256=sha256_file(path),
     )
+
+
+#: data files that the run behind a shipped file read under another name than the one the
+#: repository's recipe writes (`make default-model`): sha256 of the shipped file -> {name in
+#: its record: name of the recipe}. The joined relational.pt of 2026-12-18: its planar run read
+#: default_mix.h5 as mix_D.h5, its projected run default_mix_projected.h5 as mix_E.h5.
+RECORDED_NAMES = {
+    "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
+        "mix_D.h5": "default_mix.h5",
+        "mix_E.h5": "default_mix_projected.h5",
+    },
+}
+
+
+@dataclass
+class EvaluatedOn:
+    """What a packaged file's test metrics were measured on: the test part of `split` of
+    `file` (the name the repository's recipe gives it; `recorded` is the name in the file's
+    record where that differs)."""
+
+    file: str
+    split: str
+    recorded: str | None = None
+
+    def __str__(self) -> str:
+        text = f"the test part of {self.file}, split {self.split}"
+        return text + (f" (read as {self.recorded})" if self.recorded else "")
+
+
+def _overrides(train_command: str) -> dict[str, str]:
+    words = train_command.split()
+    return dict(w.split("=", 1) for w in words if "=" in w and not w.startswith("-"))
+
+
+def _data_config(name: str) -> dict:
+    """conf/data/NAME.yaml as a dict ({} where it is not there)."""
+    try:
+        import yaml
+
+        from arms import shared_dir
+
+        return yaml.safe_load((shared_dir("conf") / "data" / f"{name}.yaml").read_text()) or {}
+    except (ImportError, OSError, ValueError, FileNotFoundError):
+        return {}
+
+
+def tested_on(train_command: str, card: dict, sha256: str | None = None) -> EvaluatedOn | None:
+    """The data a run's test metrics come from: its `data.file` and `data.split` overrides,
+    else those of its data config (conf/data/<card["data"]>.yaml, with its kinematics); file
+    names as the repository's recipe writes them (`RECORDED_NAMES`). None where the record
+    does not say."""
+    over = _overrides(train_command)
+    data = over.get("data", card.get("data"))
+    kinematics = over.get("kinematics", card.get("kinematics"))
+    conf = _data_config(str(data)) if data else {}
+    file = over.get("data.file") or str(conf.get("file", ""))
+    if "${kinematics.name}" in file:
+        if not kinematics:
+            return None
+        file = file.replace("${kinematics.name}", str(kinematics))
+    split = over.get("data.split") or conf.get("split") or data
+    if not file or not split:
+        return None
+    renamed = RECORDED_NAMES.get(sha256 or "", {}).get(file)
+    return EvaluatedOn(renamed or file, str(split), file if renamed else None)
+
+
+def recipe_command(train_command: str, sha256: str | None = None) -> str:
+    """`train_command` with its data file names as the repository's recipe writes them."""
+    names = RECORDED_NAMES.get(sha256 or "", {})
+    return " ".join(
+        f"data.file={names.get(w[10:], w[10:])}" if w.startswith("data.file=") else w
+        for w in train_command.split()
+    )
+
+
+#: FeatureConfig fields added after format 1 was defined, each with the value that reproduces
+#: what a file written before the field existed was trained with. Without `range` every min-max
+#: scaling mapped to [0, 1] (the default then; [-1, 1] since): a file that does not record its
+#: range (the shipped lstm_jerk.pt) reads its features in [0, 1], as it was trained.
+FEATURES_BEFORE_THEIR_FIELD = {"range": [0.0, 1.0]}
 
 
 def pretrained_files() -> dict[str, Path]:

@@ -397,7 +397,11 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
         sha256=packaged.sha256,
         description=f"trained {packaged.model}",
         max_keypoints=max_keypoints,
-        info={"train_command": packaged.train_command, "metrics": packaged.metrics},
+        info={
+            "train_command": packaged.train_command,
+            "metrics": packaged.metrics,
+            "card": packaged.card,
+        },
         packaged=packaged,
         network=network,
         level=MODEL_LEVEL[packaged.model],
@@ -406,14 +410,40 @@ def predictor_from_packaged(packaged) -> TrainedPredictor:
     )
 
 
+#: what the models of `structure-learning models` are for: which are recommended and which are
+#: references of the thesis (how each shipped file scores: docs/models.md, "Shipped models")
+MODEL_ROLES = {
+    "relational": "recommended: the default",
+    "rigidity": "recommended: the physics baseline (no training; any T and K, 2-D or 3-D)",
+    "rigidity_tree": "a variant of the physics baseline, for scenes of tree-shaped objects",
+    "lstm_jerk": "thesis reference, not a recommendation: on clean 3-link pendulums it finds about "
+    "half the links and never all three",
+}
+#: the role of a packaged file in the shipped folder that MODEL_ROLES does not name
+UNKNOWN_ROLE = "packaged file, not one of the shipped recommendations"
+
+
 def available_models() -> list[dict]:
-    """The models `--model` accepts: physics baselines first, then shipped packaged files."""
+    """The models `--model` accepts: physics baselines first, then shipped packaged files (in
+    the order of MODEL_ROLES, then by name). Each row: name, kind ("physics" or "packaged"),
+    role (MODEL_ROLES), description, path."""
     from structure_learning.inference.packaged import pretrained_files
     from structure_learning.models import PHYSICS_MODELS
 
-    rows = [{"name": n, "kind": "physics", "description": d} for n, d in PHYSICS_MODELS.items()]
-    for name, path in pretrained_files().items():
-        rows.append({"name": name, "kind": "packaged", "description": str(path), "path": path})
+    rows = [
+        {"name": n, "kind": "physics", "role": MODEL_ROLES.get(n, ""), "description": d}
+        for n, d in PHYSICS_MODELS.items()
+    ]
+    order = list(MODEL_ROLES)  # the recommended ones first, then the references, then others
+    shipped = sorted(
+        pretrained_files().items(),
+        key=lambda item: (order.index(item[0]) if item[0] in order else len(order), item[0]),
+    )
+    for name, path in shipped:
+        role = MODEL_ROLES.get(name, UNKNOWN_ROLE)
+        rows.append(
+            {"name": name, "kind": "packaged", "role": role, "description": str(path), "path": path}
+        )
     return rows
 
 

@@ -311,3 +311,11 @@ def test_a_scene_without_motion_says_so_everywhere(tmp_path, capsys):
     assert doc["edges"] == [] and np.max(doc["probabilities"]) < 0.9
     assert doc["still_keypoints"] == [str(i) for i in range(6)]
     assert doc["warnings"][0].startswith("too little motion to tell anything")
+
+
+def test_models_says_what_each_figure_was_measured_on(capsys):
+    rc, stdout, _ = run(["models"], capsys)
+    assert rc == 0
+    for line in stdout.splitlines():
+        if "F1" in line:
+            assert "on the test part of" in line, line

@@ -161,8 +161,14 @@ def test_export_command_and_shipped_models(tmp_path, lightning_run, capsys, monk
     monkeypatch.setattr(checkpoints, "PRETRAINED_DIR", shipped)
     assert main(["models"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith("rigidity") and lines[2].split()[:2] == ["tiny", "packaged"]
-    assert "test F1 0.810" in lines[2]
+    assert lines[0].startswith("rigidity")
+    at = [n for n, line in enumerate(lines) if line.startswith("tiny ")]
+    assert len(at) == 1 and lines[at[0]].split()[:2] == ["tiny", "packaged"]
+    assert "not one of the shipped recommendations" in lines[at[0]]
+    # its figures and what they were measured on: the run's data config (unseen, fixed arms)
+    assert "test F1 0.810 (precision 0.800, recall 0.820" in lines[at[0] + 1]
+    assert lines[at[0] + 1].endswith("on the test part of fixed.h5, split unseen")
+    assert lines[at[0] + 2].strip() == "trained by: python train.py model=transformer data=unseen"
     np.save(tmp_path / "a.npy", chain(3, t=64))
     assert main(["predict", str(tmp_path / "a.npy"), "--model", "tiny"]) == 0
     assert "model tiny: 4 keypoints" in capsys.readouterr().out
