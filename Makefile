@@ -46,15 +46,14 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
 	  overwrite=true $(ARGS)
 
-default-model: install ## retrain the shipped relational.pt (about 70 minutes on 2 cores)
-	@# two trainings of one network, joined into one file (docs/results.md, issue 16): the
-	@# weights for planar scenes (six training files: make dataset's fixed and dynamic arms,
-	@# sliding links of another law, hinges driven by one sine each, the stiff chains) and, for
-	@# 2-D scenes with no rigid part (3-D arms through one camera), the same six files and
-	@# spatial arms seen through tilted cameras
+default-model: install ## retrain the shipped relational.pt (about an hour on 2 cores)
+	@# two trainings of one network, joined into one file (docs/models.md): the weights for
+	@# scenes with rigid parts and for all 3-D input (planar arms of six kinds as the plane
+	@# z = 0, walking bodies in 3-D, scenes of independent movers and of no structure) and, for
+	@# 2-D scenes with no rigid part (3-D motion through one camera), the six planar files,
+	@# spatial arms and bodies through tilted cameras, and the 2-D movers
 	$(PY) -m arms dataset=fixed workers=0 overwrite=true
-	@# its sliding links at the periods of the files it was trained on (slide_cycles [1, 2], the
-	@# generator's default until 2026-12-18), so this recipe still makes the shipped file
+	@# sliding links at the periods of 1-2 per episode too, beside make dataset's 4-8
 	$(PY) -m arms dataset=dynamic slide_cycles=[1,2] out=data/dynamic_slow.h5 workers=0 overwrite=true
 	$(PY) -m arms dataset=stiff workers=0 overwrite=true
 	$(PY) -m arms dataset=dynamic slide_law=waves out=data/dynamic_waves.h5 workers=0 overwrite=true
@@ -63,21 +62,28 @@ default-model: install ## retrain the shipped relational.pt (about 70 minutes on
 	  workers=0 overwrite=true
 	$(PY) -m arms dataset=spatial_fixed camera=tilted out=data/spatial_fixed_tilted.h5 \
 	  workers=0 overwrite=true
+	$(PY) -m arms dataset=bodies workers=0 overwrite=true
+	$(PY) -m arms dataset=bodies camera=tilted 'camera.tilt=[20,89]' seed=1 \
+	  out=data/bodies_camera.h5 workers=0 overwrite=true
+	$(PY) -m structure_learning.data.synthetic data/movers_2d.h5 --dim 2
+	$(PY) -m structure_learning.data.synthetic data/movers_3d.h5 --dim 3 --seed 1
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
-	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
+	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/bodies.h5 data/movers_3d.h5 \
+	  data/movers_2d.h5 out=data/default_mix.h5 overwrite=true lift=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
-	  out=data/default_mix_projected.h5 overwrite=true
+	  data/bodies_camera.h5 data/movers_2d.h5 out=data/default_mix_projected.h5 overwrite=true
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
 	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
-	  hydra.run.dir=outputs/default_model
+	  hydra.run.dir=outputs/default_model_planar
 	$(PY) train.py model=relational data.file=default_mix_projected.h5 data.split=unseen \
 	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model_projected
-	$(VENV)/bin/structure-learning export outputs/default_model --out outputs/default_model/planar.pt
+	$(VENV)/bin/structure-learning export outputs/default_model_planar \
+	  --out outputs/default_model_planar/planar.pt
 	$(VENV)/bin/structure-learning export outputs/default_model_projected \
 	  --out outputs/default_model_projected/projected.pt
-	$(VENV)/bin/structure-learning join outputs/default_model/planar.pt \
+	$(VENV)/bin/structure-learning join outputs/default_model_planar/planar.pt \
 	  outputs/default_model_projected/projected.pt --out structure_learning/pretrained/relational.pt
 
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
@@ -99,16 +105,16 @@ report: install ## the docs' thesis tables from the run records, and reports/ (t
 	$(PY) -m structure_learning.reporting.report $(RECORDS) $(RUNS) --out reports
 
 robustness: install ## F1 of finished runs (RUNS="dir ...") against noise, missing keypoints, T
-	$(PY) -m structure_learning.evaluate noise $(RUNS) --out reports/robustness
-	$(PY) -m structure_learning.evaluate missing $(RUNS) --out reports/missing
-	$(PY) -m structure_learning.evaluate frames $(RUNS) --out reports/frames
+	$(PY) -m structure_learning.reporting.robustness noise $(RUNS) --out reports/robustness
+	$(PY) -m structure_learning.reporting.robustness missing $(RUNS) --out reports/missing
+	$(PY) -m structure_learning.reporting.robustness frames $(RUNS) --out reports/frames
 
 size: install ## F1 of finished runs (RUNS="dir ...") on longer arms and more arms, by K
-	$(PY) -m structure_learning.evaluate size $(RUNS) --out reports/size \
+	$(PY) -m structure_learning.reporting.robustness size $(RUNS) --out reports/size \
 	  --data data/scaling.h5 data/multi3_fixed.h5 data/multi4_fixed.h5
 
 demo: install gl ## the main job on a small embedded default: data, train, report (<10 min on 2 cores)
-	$(PY) -m structure_learning.demo $(ARGS)
+	$(PY) -m structure_learning.reporting.demo $(ARGS)
 
 test: install gl ## lint and the fast test suite (what .ci/run calls)
 	$(VENV)/bin/ruff check .

@@ -1,6 +1,6 @@
 """The main job on a small default (`make demo`): data, two models, report with pictures.
 
-    python -m structure_learning.demo [--episodes-per-structure N] [--out reports/demo]
+    python -m structure_learning.reporting.demo [--episodes-per-structure N] [--out reports/demo]
 
 1. generates a small fixed-length dataset (`python -m arms`, a few hundred episodes) into
    data/demo/fixed.h5;
@@ -73,7 +73,7 @@ def train_command(data_dir: Path, runs_dir: Path, seed: int, extra: Sequence[str
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m structure_learning.demo",
+        prog="python -m structure_learning.reporting.demo",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

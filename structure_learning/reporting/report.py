@@ -1,6 +1,6 @@
-"""The thesis tables and figures from finished training runs: `python -m structure_learning.report`.
+"""The thesis tables and figures from finished training runs (`make report`'s second line).
 
-    python -m structure_learning.report [RUN_DIRS...] --out reports/
+    python -m structure_learning.reporting.report [RUN_DIRS...] --out reports/
 
 reads every `metrics.json` (and the `predictions.h5` beside it) under RUN_DIRS (default:
 multirun/ and outputs/) and writes `results.md` (tables, embedded PNG figures) and
@@ -182,15 +182,15 @@ def gather(run_dirs: Sequence[str | Path], out_dir: Path, n_samples: int = 4) ->
         raise FileNotFoundError(
             f"no training runs (metrics.json) under {where}: run `make demo` or `make sweep` first"
         )
-    # scores of trained checkpoints under other conditions (structure_learning.evaluate) are
-    # not training runs of a table cell: counted, left out of the tables
+    # scores of trained checkpoints under other conditions (reporting.robustness) are not
+    # training runs of a table cell: counted, left out of the tables
     evaluations = [r for r in runs if _is_evaluation(r.metrics)]
     runs = [r for r in runs if not _is_evaluation(r.metrics)]
     if evaluations:
         skipped = [
             *skipped,
             f"{len(evaluations)} evaluations of trained checkpoints (checkpoint= or corrupt=; "
-            f"summarised by structure_learning.evaluate) left out of the tables",
+            f"summarised by structure_learning.reporting.robustness) left out of the tables",
         ]
     cells = group_runs(runs)
     thesis = thesis_results()
@@ -258,7 +258,7 @@ def report_markdown(g: Gathered) -> list[str]:
     md = [
         "# Results: the thesis tables reproduced",
         "",
-        f"Generated {g.generated} by `python -m structure_learning.report "
+        f"Generated {g.generated} by `python -m structure_learning.reporting.report "
         f"{' '.join(str(d) for d in g.run_dirs)} --out {g.out_dir}` from {n_runs} runs.",
         "",
         "Each row is one cell: the runs of one (model, data, kinematics, config_id), which "
@@ -317,7 +317,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, n_samples:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m structure_learning.report",
+        prog="python -m structure_learning.reporting.report",
         description="Tables (mean ± std over seeds, beside the thesis) and figures from runs.",
     )
     parser.add_argument(

@@ -1,10 +1,10 @@
 """Score finished training runs under new conditions: noisy keypoints, or other dataset files.
 
-    python -m structure_learning.evaluate noise RUN_DIR... --sigmas 0 0.005 0.01 0.02 0.05
-    python -m structure_learning.evaluate missing RUN_DIR... --rates 0 0.1 0.2 0.4
-    python -m structure_learning.evaluate frames RUN_DIR... --lengths 200 100 50 25
-    python -m structure_learning.evaluate size RUN_DIR... --data data/scaling.h5 data/multi3_fixed.h5
-    python -m structure_learning.evaluate view RUN_DIR... --tilts 0 15 30 45 60 --perspective 0 0.3
+    python -m structure_learning.reporting.robustness noise RUN_DIR... --sigmas 0 0.005 0.01 0.02 0.05
+    python -m structure_learning.reporting.robustness missing RUN_DIR... --rates 0 0.1 0.2 0.4
+    python -m structure_learning.reporting.robustness frames RUN_DIR... --lengths 200 100 50 25
+    python -m structure_learning.reporting.robustness size RUN_DIR... --data data/scaling.h5 data/multi3_fixed.h5
+    python -m structure_learning.reporting.robustness view RUN_DIR... --tilts 0 15 30 45 60 --perspective 0 0.3
 
 Each RUN_DIR is a run of `train.py` (its config.yaml, metrics.json and, for trained models,
 checkpoints/best.ckpt). Every (run, setting) is one `train.py checkpoint=<best.ckpt>` evaluation,
@@ -43,6 +43,9 @@ from structure_learning.data.corruption import corruption
 from structure_learning.reporting.cells import Stat
 from structure_learning.training import runs
 from structure_learning.training.runs import RunError, load_run
+
+#: the command, in --help and in each summary's `command`
+PROG = "python -m structure_learning.reporting.robustness"
 
 #: the kinds that corrupt the test part: kind -> (corrupt key, type, what the column means,
 #: the figure's x axis, the factor from a setting to that axis)
@@ -242,7 +245,7 @@ def evaluate_runs(
     summary = summarise(results, kind, [_setting_name(kind, v) for v in values])
     if kind == "view":  # the figure's axes: tilt, and a line per perspective
         summary["views"] = [{"tilt": float(t), "perspective": float(p)} for t, p in values]
-    summary["command"] = "python -m structure_learning.evaluate " + " ".join(sys.argv[1:])
+    summary["command"] = " ".join([PROG, *sys.argv[1:]])
     write_summary(summary, out)
     return summary
 
@@ -430,9 +433,7 @@ def _subcommand(sub, kind: str, help: str, options: dict, out: str, refit: bool 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m structure_learning.evaluate", description=__doc__.split("\n\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="kind", required=True)
     many = {"dest": "values", "nargs": "+"}
     _subcommand(

@@ -17,7 +17,7 @@ def test_report_demo_runs_end_to_end(tmp_path: Path):
     cmd = [
         sys.executable,
         "-m",
-        "structure_learning.demo",
+        "structure_learning.reporting.demo",
         "--episodes-per-structure",
         "2",
         "--data-dir",

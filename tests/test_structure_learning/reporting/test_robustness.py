@@ -1,4 +1,4 @@
-"""`python -m structure_learning.evaluate`: trained runs scored under noise and on other files."""
+"""`python -m structure_learning.reporting.robustness`: trained runs scored under noise and on other files."""
 
 import json
 from pathlib import Path
