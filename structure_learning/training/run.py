@@ -238,9 +238,11 @@ def _is_terminal() -> bool:
 
 class EpochLine(L.Callback):
     """One line per epoch on stdout, where Lightning's progress bar would fill a log file with
-    carriage returns: epoch, train loss, val F1, val AP (of this epoch's validation), seconds."""
+    carriage returns: the run's name (runs of a sweep print side by side), epoch, train loss,
+    val F1, val AP (of this epoch's validation), seconds."""
 
-    def __init__(self):
+    def __init__(self, name: str = ""):
+        self.prefix = f"[{name}] " if name else ""
         self._tic = time.perf_counter()
         self._val = None
 
@@ -261,7 +263,10 @@ class EpochLine(L.Callback):
         text = [f"{name} {'-' if v is None else f'{float(v):.4f}'}" for name, v in
                 [("train loss", loss), ("val F1", f1), ("val AP", ap)]]  # fmt: skip
         seconds = time.perf_counter() - self._tic
-        print(f"epoch {trainer.current_epoch}: {', '.join(text)}, {seconds:.1f} s", flush=True)
+        print(
+            f"{self.prefix}epoch {trainer.current_epoch}: {', '.join(text)}, {seconds:.1f} s",
+            flush=True,
+        )
 
 
 def build_trainer(cfg: DictConfig, callbacks: list, **kwargs) -> L.Trainer:
@@ -270,7 +275,7 @@ def build_trainer(cfg: DictConfig, callbacks: list, **kwargs) -> L.Trainer:
     `false` gives the lines, `true` the bar."""
     bar = cfg.trainer.get("enable_progress_bar")
     bar = _is_terminal() if bar is None else bool(bar)
-    lines = [] if bar else [EpochLine()]
+    lines = [] if bar else [EpochLine(run_name(cfg))]
     return instantiate(
         cfg.trainer, callbacks=[*callbacks, *lines], enable_progress_bar=bar, **kwargs
     )
@@ -532,6 +537,12 @@ def _identity(cfg: DictConfig) -> dict:
         "kinematics": str(cfg.kinematics.name),
         "seed": int(cfg.seed),
     }
+
+
+def run_name(cfg: DictConfig) -> str:
+    """The run in a few words (model, data, kinematics, seed), as epoch lines start."""
+    who = _identity(cfg)
+    return f"{who['model']} {who['data']} {who['kinematics']} seed {who['seed']}"
 
 
 def run_metrics(cfg: DictConfig, run: TestedRun, training: dict) -> dict:

@@ -232,18 +232,22 @@ def test_a_run_prints_one_line_per_epoch_unless_stdout_is_a_terminal(make_cfg, c
 
     common = ["data=seen", "trainer.max_epochs=3", "logger=none"]
     _, objects = train(make_cfg("lstm_baseline", *common, "trainer.check_val_every_n_epoch=2"))
-    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith("epoch ")]
+    name = "[lstm_baseline seen fixed seed 0] "  # runs of a sweep print side by side
+    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith(f"{name}epoch ")]
     number = r"\d\.\d{4}"
-    assert [x.split(":")[0] for x in lines] == ["epoch 0", "epoch 1", "epoch 2"]
-    assert re.fullmatch(rf"epoch 0: train loss {number}, val F1 -, val AP -, \d+\.\d s", lines[0])
+    assert [x.split(":")[0] for x in lines] == [f"{name}epoch {e}" for e in range(3)]
     assert re.fullmatch(
-        rf"epoch 1: train loss {number}, val F1 {number}, val AP {number}, .*", lines[1]
+        rf"{re.escape(name)}epoch 0: train loss {number}, val F1 -, val AP -, \d+\.\d s", lines[0]
+    )
+    assert re.fullmatch(
+        rf"{re.escape(name)}epoch 1: train loss {number}, val F1 {number}, val AP {number}, .*",
+        lines[1],
     )
     assert objects["trainer"].progress_bar_callback is None
     monkeypatch.setattr(training, "_is_terminal", lambda: True)
     _, objects = train(make_cfg("lstm_baseline", *common, out="tty"))
     assert objects["trainer"].progress_bar_callback is not None
-    assert not [x for x in capsys.readouterr().out.splitlines() if x.startswith("epoch ")]
+    assert not [x for x in capsys.readouterr().out.splitlines() if " epoch " in x]
 
 
 def test_help_lists_the_trainer_groups_only():
