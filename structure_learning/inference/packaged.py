@@ -172,8 +172,8 @@ def _check_content(content, path: Path) -> PackagedModel:
     )
 
 
-#: data files that the run behind a shipped file read under another name than the one the
-#: repository's recipe writes (`make default-model`): sha256 of the shipped file -> {name in
+#: data files that the runs behind a shipped file read under another name than the one the
+#: repository's recipe gave them (`make default-model`): sha256 of the shipped file -> {name in
 #: its record: name of the recipe}. The joined relational.pt of 2026-12-18: its planar run read
 #: default_mix.h5 as mix_D.h5, its projected run default_mix_projected.h5 as mix_E.h5.
 RECORDED_NAMES = {
