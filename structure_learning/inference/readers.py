@@ -265,9 +265,10 @@ def _read_npz(path: Path, episode: int | None) -> KeypointData:
         with np.load(path, allow_pickle=False) as z:
             files = list(z.files)
             if "keypoints" not in files:
-                raise InputError(
-                    f"{path} has no array 'keypoints' (it holds: {', '.join(files) or 'nothing'})"
+                held = ", ".join(files[:8]) + (
+                    f" and {len(files) - 8} more" if len(files) > 8 else ""
                 )
+                raise InputError(f"{path} has no array 'keypoints' (it holds: {held or 'nothing'})")
             for key in ("keypoints", "names"):
                 if key in files:
                     with z.zip.open(f"{key}.npy") as member:
