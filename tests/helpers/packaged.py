@@ -21,7 +21,7 @@ def make_packaged(path, name="transformer", n_frames=64, seed=0, features=None):
     packaged = PackagedModel(
         model=name,
         model_kwargs=TINY[name],
-        feature_config=features or {"nperseg": 16},
+        feature_config=features or {"nperseg": 16, "scaling": "episode"},  # no fitted ranges
         state_dict=net.state_dict(),
         input={"n_frames": n_frames, "k_max": TINY[name].get("k_max")},
         train_command=f"python train.py model={name}",

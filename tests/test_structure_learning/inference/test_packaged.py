@@ -55,6 +55,10 @@ def test_context_model_refuses_more_keypoints_than_its_slots(tmp_path):
         predictor.probabilities([chain(9, t=64)])
 
 
+#: the tiny run's features: one range per episode (no fitted ranges to carry), in full
+FEATURES = {"nperseg": 16, "scaling": "episode", "range": [-1.0, 1.0]}
+
+
 def _lightning_run(run_dir):
     """A real training run folder: one Lightning epoch of StructureModule on two episodes."""
     import lightning as L
@@ -65,7 +69,7 @@ def _lightning_run(run_dir):
     from structure_learning.training.lightning_module import StructureModule
 
     kp = np.stack([chain(3, t=64, seed=s) for s in range(2)])
-    feats = episode_features(kp, None, {"nperseg": 16})
+    feats = episode_features(kp, None, FEATURES)
     adj = np.zeros((2, 4, 4), np.float32)
     adj[:, [0, 1, 2], [1, 2, 3]] = adj[:, [1, 2, 3], [0, 1, 2]] = 1
     batches = [
@@ -78,7 +82,7 @@ def _lightning_run(run_dir):
         }
         for n in range(2)
     ]
-    module = StructureModule("transformer", TINY["transformer"], features={"nperseg": 16})
+    module = StructureModule("transformer", TINY["transformer"], features=FEATURES)
     trainer = L.Trainer(
         max_epochs=1,
         accelerator="cpu",
@@ -125,7 +129,7 @@ def test_export_a_training_run_and_predict_with_it(tmp_path, lightning_run):
     assert p.sha256 == sha and p.model == "transformer"
     assert p.train_command == "python train.py model=transformer data=unseen"
     assert p.metrics["f1"] == 0.81 and p.card["data"] == "unseen"
-    assert p.input["n_frames"] == 64 and p.feature_config == {"nperseg": 16}
+    assert p.input["n_frames"] == 64 and p.feature_config == FEATURES
     for k, v in module.net.state_dict().items():
         np.testing.assert_array_equal(p.state_dict[k].numpy(), v.numpy())
     # the exported file and a .ckpt path give the same weights
