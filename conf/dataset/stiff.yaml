@@ -1,5 +1,5 @@
 # Bodies that barely bend: one long planar serial chain (10 to 15 links) per episode whose
-# joints move only a few degrees about a bent start posture (issue 16). Keypoints far apart
+# joints move only a few degrees about a bent start posture. Keypoints far apart
 # along the chain then keep their distance almost as well as a link does; what still tells
 # links apart is that a link is short next to the object and joins neighbours.
 name: stiff

@@ -120,7 +120,7 @@ def _distance_cv(xy: np.ndarray, i: int, j: int) -> float:
 def test_default_scaling_keeps_a_rigid_link_rigid():
     """The trainer's default features keep the relative geometry of the keypoints: a link's
     scaled length stays constant. Per-signal scaling (the first default) bent it, which left the
-    pair models nothing but correlations to learn from (issue 12)."""
+    pair models nothing but correlations to learn from."""
     from hydra import compose, initialize_config_dir
 
     conf_dir = Path(__file__).resolve().parents[2] / "conf"

@@ -188,7 +188,7 @@ THESIS_MODELS = ("lstm_baseline", "lstm_jerk", "lstm_freq_jerk", "lstm_context",
 def test_training_starts_at_the_log_odds_of_the_training_links(make_cfg, model):
     """The thesis models start from the class prior: their logit's bias is the log-odds of
     the share of linked pairs in the training part (at bias 0 the pair models spent their
-    first epochs moving every pair below 0.5, at validation F1 0: issue 12)."""
+    first epochs moving every pair below 0.5, at validation F1 0)."""
     from structure_learning.models import output_bias
 
     cfg = make_cfg(model, "trainer.max_epochs=1", "trainer.limit_train_batches=0", "logger=none")
