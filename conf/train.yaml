@@ -30,6 +30,9 @@ records: null
 # evaluate a trained checkpoint instead of training: the test part of data= is scored with its
 # weights (e.g. under corrupt.noise=0.02, or data.file=scaling.h5 data.split=all)
 checkpoint: null
+# start training from a packaged model file's weights (fine-tuning, docs/own_data.md), e.g.
+# init=structure_learning/pretrained/relational.pt; its model and model.net must be the run's
+init: null
 
 # data options (structure_learning/data/corruption.py, data/augment.py). `corrupt` changes the keypoints of the listed
 # parts once, at load time; `augment` draws fresh noise and missing keypoints for every training

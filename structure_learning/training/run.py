@@ -296,6 +296,8 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         print(f"record {done.parent} exists: run skipped", flush=True)
         return json.loads(done.read_text()), {}
     if is_physics(str(cfg.model.name)):
+        if cfg.get("init"):
+            raise DataError(f"init= starts a network's weights; model {cfg.model.name} has none")
         return fit_physics(cfg)
     start = time.perf_counter()
     _quiet_lightning()
@@ -304,6 +306,9 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
     out_dir = Path(cfg.paths.output_dir)
     # checkpoint=<file>: loaded once, for its fitted feature ranges and then its weights
     ckpt = _check_checkpoint(_checkpoint_path(cfg)) if cfg.get("checkpoint") else None
+    init = _init_file(cfg)  # init=<packaged .pt>: its weights start the training
+    if init is not None:  # the input scaling its weights were trained with
+        ckpt = {"structure_learning": {"features": init.feature_config}}
     dm = build_datamodule(cfg, ckpt)
     dm.setup()  # bad input fails here, before anything is written
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
@@ -316,6 +321,8 @@ def train(cfg: DictConfig) -> tuple[dict, dict]:
         flush=True,
     )
     module = build_module(cfg, dm)
+    if init is not None:
+        module = _start_from(init, module, dm)
     if cfg.get("checkpoint"):
         return _evaluate_checkpoint(cfg, dm, module, start, ckpt)
     if dm.split == ALL:
@@ -427,6 +434,75 @@ def _evaluate_checkpoint(cfg: DictConfig, dm, module: StructureModule, start: fl
     }
     metrics = finish_run(cfg, run, training)
     return metrics, {"cfg": cfg, "datamodule": dm, "module": module, "probs": run.probs}
+
+
+def _init_file(cfg: DictConfig):
+    """The packaged model file of `init=`, loaded safely (inference.packaged.load_packaged:
+    weights only), or None; DataError in one line for a file that is not one."""
+    if not cfg.get("init"):
+        return None
+    if cfg.get("checkpoint"):
+        raise DataError("init= (weights to train from) and checkpoint= (weights to test) exclude "
+                        "each other; give one")  # fmt: skip
+    from structure_learning.inference.packaged import ModelFileError, load_packaged
+
+    try:
+        return load_packaged(to_absolute_path(str(cfg.init)))
+    except ModelFileError as err:
+        raise DataError(f"init: {err}") from None
+
+
+def _start_from(init, module: StructureModule, dm) -> StructureModule:
+    """`module` with the weights of `init` (a PackagedModel): its model and model.net must be
+    the run's (k_max follows the data up to the file's; a joined relational file's planar
+    weights start a model without `projected`) and, for feature models, its features."""
+    mine = module.hparams
+    if init.model != mine.model:
+        raise DataError(f"init {init.path} holds model {init.model}; pass model={init.model}")
+    ours = dict(mine.model_kwargs)
+    keep_projected = bool(ours.get("projected"))
+    skip = {"k_max"} | (set() if keep_projected else {"projected"})
+    try:  # every field, defaults filled in, so a file that names fewer compares alike
+        theirs = dataclasses.asdict(model_config(init.model, **init.model_kwargs))
+    except (TypeError, ValueError) as err:
+        raise DataError(f"init {init.path}: its model.net does not build: {err}") from None
+    run = dataclasses.asdict(model_config(mine.model, **ours))
+    diff = sorted(k for k in (set(theirs) | set(run)) - skip if theirs.get(k) != run.get(k))
+    if diff:
+        raise DataError(
+            f"init {init.path} has "
+            + ", ".join(f"model.net.{k}={theirs.get(k)!r} (this run: {run.get(k)!r})" for k in diff)
+            + "; give the file's settings"
+        )
+    if not reads_positions_only(mine.model):
+        drop = ("fitted_ranges", "cache")
+        a = {k: v for k, v in init.feature_config.items() if k not in drop}
+        b = {k: v for k, v in dict(mine.features).items() if k not in drop}
+        if a != b:
+            diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+            raise DataError(
+                f"init {init.path} was trained with other features: "
+                + ", ".join(f"features.{k}={a.get(k)!r} (this run: {b.get(k)!r})" for k in diff)
+            )
+    k_file = init.model_kwargs.get("k_max")
+    if k_file is not None:
+        if int(k_file) < dm.k_max:
+            raise DataError(
+                f"init {init.path} takes at most {k_file} keypoints; the data have up to {dm.k_max}"
+            )
+        module = StructureModule(**{**dict(mine), "model_kwargs": {**ours, "k_max": k_file}})
+    state = {
+        k: v for k, v in init.state_dict.items() if keep_projected or not k.startswith("projected.")
+    }
+    try:
+        module.net.load_state_dict(state)
+    except RuntimeError:  # names or shapes of the weights differ from the model's
+        raise DataError(
+            f"init {init.path}: its weights do not fit model {init.model} with these model.net "
+            "settings"
+        ) from None
+    print(f"training starts from the weights of {init.path}", flush=True)
+    return module
 
 
 def _check_checkpoint(path: Path, hint: str = "") -> dict:

@@ -109,12 +109,14 @@ class CheckpointError(InputError):
 # -- writing: config id, versions, metrics.json, predictions.h5 --------------------------------
 
 #: top-level config keys that do not change what a run computes (or only its seed)
-#: (and `checkpoint`: an evaluated checkpoint's seed is in its path)
-CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume", "checkpoint", "records")
+#: (and `checkpoint`: an evaluated checkpoint's seed is in its path; `init`: the file's content
+#: counts, not where it lies)
+CONFIG_ID_EXCLUDE = ("seed", "paths", "hydra", "resume", "checkpoint", "records", "init")
 
 
 def config_id(cfg: DictConfig) -> str:
-    """12 hex digits: hash of the resolved config without the keys of CONFIG_ID_EXCLUDE."""
+    """12 hex digits: hash of the resolved config without the keys of CONFIG_ID_EXCLUDE, and
+    with the sha256 of the `init=` file a training starts from, where one is given."""
     c = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     OmegaConf.set_struct(c, False)
     for key in list(c.get("paths") or {}):
@@ -124,8 +126,21 @@ def config_id(cfg: DictConfig) -> str:
     d = OmegaConf.to_container(c, resolve=True)
     for key in CONFIG_ID_EXCLUDE:
         d.pop(key, None)
+    if cfg.get("init"):
+        from hydra.utils import to_absolute_path
+
+        init = Path(to_absolute_path(str(cfg.init)))
+        d["init_sha256"] = _sha256(init) if init.is_file() else str(cfg.init)
     text = json.dumps(d, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def git_commit() -> str | None:
