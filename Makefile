@@ -113,7 +113,7 @@ size: install ## F1 of finished runs (RUNS="dir ...") on longer arms and more ar
 	$(PY) -m structure_learning.reporting.robustness size $(RUNS) --out reports/size \
 	  --data data/scaling.h5 data/multi3_fixed.h5 data/multi4_fixed.h5
 
-demo: install gl ## the main job on a small embedded default: data, train, report (<10 min on 2 cores)
+demo: install gl ## the main job on a small default: data, two models, report (about 1.5 min on 2 cores)
 	$(PY) -m structure_learning.reporting.demo $(ARGS)
 
 test: install gl ## lint and the fast test suite (what .ci/run calls)
