@@ -1,10 +1,10 @@
 """How well the model's link probabilities are calibrated: expected calibration error (ECE)
 and reliability bins on held-out synthetic test sets.
 
-    python bench/calibration.py [--model NAME|FILE.pt] [--episodes-per-structure 25]
+    python -m bench.calibration [--model NAME|FILE.pt] [--episodes-per-structure 25]
                                 [--movers 10] [--seed 7] [--bins 10] [--planar FILE.h5]
-                                [--spatial FILE.h5] [--figure PATH.png] [--json OUT]
-                                [--threads 1]
+                                [--spatial FILE.h5] [--sets planar spatial movers]
+                                [--figure PATH.png] [--json OUT] [--threads 1]
 
 Sets (every unordered pair of keypoints of every scene is one prediction; its label is
 whether the pair is a link):

@@ -1,9 +1,9 @@
 """The default model on human motion capture: BVH files through forward kinematics, scored
 against the skeleton a pose tracker would give, in 3-D and in camera views.
 
-    python bench/mocap.py FILE.bvh [FILE.bvh ...] [--clips 3] [--frames 200] [--fps 30]
-                          [--noise 0.01] [--model NAME | FILE.pt] [--threshold 0.5]
-                          [--facing subject|bvh] [--up auto|x|y|z|-x|-y|-z]
+    python -m bench.mocap FILE.bvh [FILE.bvh ...] [--clips 3] [--frames 200] [--fps 30]
+                          [--noise 0.01] [--rigid-cv 0.01] [--model NAME | FILE.pt]
+                          [--threshold 0.5] [--facing subject|bvh] [--up auto|x|y|z|-x|-y|-z]
                           [--threads 1] [--json OUT.json]
 
 Each file's HIERARCHY is read (ROOT / JOINT / End Site, OFFSET, CHANNELS in any order; a

@@ -1,6 +1,6 @@
 """False links where there is no structure, or only independent structure.
 
-    python bench/structureless.py [--model NAME|FILE.pt ...] [--scenes 20] [--keypoints 6]
+    python -m bench.structureless [--model NAME|FILE.pt ...] [--scenes 20] [--keypoints 6]
                                   [--frames 200] [--dim 2 3] [--kinds KIND ...]
                                   [--threshold 0.5] [--seed 0] [--threads 1] [--json OUT]
 
