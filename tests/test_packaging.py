@@ -109,7 +109,7 @@ def test_the_generator_runs_from_the_installed_wheel(installed):
     with h5py.File(out) as f:
         assert f["keypoints"].shape[0] == 1 and f.attrs["schema_version"] >= 1
     r = _run(installed, "-m", "arms", "--help")
-    assert r.returncode == 0 and "\ndataset: dynamic, fixed," in r.stdout, r.stderr
+    assert r.returncode == 0 and "\ndataset: bodies, dynamic, fixed," in r.stdout, r.stderr
     r = _run(installed, "-m", "arms", "dataset=nope")
     assert r.returncode == 2 and "choose one of: dynamic, fixed" in r.stderr, r.stderr
 

@@ -122,7 +122,7 @@ def test_a_joined_model_is_not_trained_and_needs_the_rectification():
     with pytest.raises(RuntimeError, match="join"):
         net.train()(kp, mask)
     with pytest.raises(ValueError, match="rectify"):
-        RelationalConfig(projected=True)
+        RelationalConfig(projected=True, view="plane")
 
 
 def packaged_relational(path, seed: int, **kw):
