@@ -111,7 +111,7 @@ def test_the_generator_runs_from_the_installed_wheel(installed):
     r = _run(installed, "-m", "arms", "--help")
     assert r.returncode == 0 and "\ndataset: bodies, dynamic, fixed," in r.stdout, r.stderr
     r = _run(installed, "-m", "arms", "dataset=nope")
-    assert r.returncode == 2 and "choose one of: dynamic, fixed" in r.stderr, r.stderr
+    assert r.returncode == 2 and "choose one of: bodies, dynamic, fixed" in r.stderr, r.stderr
 
 
 def test_predict_runs_from_the_installed_wheel(installed):
