@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.common import load_model
+
 SETS = ("planar", "spatial", "movers")
 DATASETS = {"planar": "fixed", "spatial": "spatial_fixed"}
 
@@ -160,14 +162,6 @@ def figure(tables: dict, eces: dict, path: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def load_model(name: str | None):
-    from structure_learning.inference.predictor import load_predictor
-
-    if name is not None and (name.endswith(".pt") or Path(name).is_file()):
-        return load_predictor(checkpoint=name)
-    return load_predictor(model=name)
 
 
 def main(argv=None) -> int:

@@ -55,6 +55,15 @@ def parser(module: str, doc: str) -> Parser:
     return Parser(prog=module, description=doc.split("\n\n")[0])
 
 
+def load_model(name: str | None):
+    """A predictor: a model name, a packaged .pt file, or the default (None)."""
+    from structure_learning.inference.predictor import load_predictor
+
+    if name is not None and (name.endswith(".pt") or Path(name).is_file()):
+        return load_predictor(checkpoint=name)
+    return load_predictor(model=name)
+
+
 def train_config(overrides: Sequence[str] = ()):
     """conf/train.yaml composed with `overrides`, as `python train.py OVERRIDES` composes it
     (structure_learning.training imported first, as train.py imports it)."""

@@ -58,6 +58,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.common import load_model
+
 #: the tracker's joints, in output order ("_l" / "_r": the subject's left / right)
 TRACKER_JOINTS = (
     "pelvis",
@@ -651,15 +653,6 @@ def summary(files: list[dict], records: list[dict]) -> dict:
                 items = sorted(wrong[kind].items(), key=lambda kv: (-kv[1], kv[0]))
                 out[f"{kind}_{view}{suffix}"] = ",".join(f"{a}:{c}" for a, c in items) or "none"
     return out
-
-
-def load_model(name: str | None):
-    """A predictor: a model name, a packaged .pt file, or the default."""
-    from structure_learning.inference.predictor import load_predictor
-
-    if name is not None and (name.endswith(".pt") or Path(name).is_file()):
-        return load_predictor(checkpoint=name)
-    return load_predictor(model=name)
 
 
 def main(argv=None) -> int:

@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.common import load_model
+
 
 def scene_set(kind: str, n: int, k: int, t: int, dim: int, seed: int):
     """(keypoints [n, T, K, dim], adjacency [n, K, K]) of one kind; the seed depends on the
@@ -62,14 +64,6 @@ def kind_metrics(probs: np.ndarray, links: np.ndarray, adjacency: np.ndarray) ->
         "f1": precision_recall_f1(pred, y)["f1"] if y.any() else None,
     }
     return out
-
-
-def load_model(name: str | None):
-    from structure_learning.inference.predictor import load_predictor
-
-    if name is not None and (name.endswith(".pt") or Path(name).is_file()):
-        return load_predictor(checkpoint=name)
-    return load_predictor(model=name)
 
 
 def main(argv=None) -> int:

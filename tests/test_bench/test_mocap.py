@@ -298,8 +298,9 @@ def test_runs_end_to_end_on_a_small_file(tmp_path):
     path.write_text(bvh_text(moving(160), 1 / 60))  # 80 frames at 30 Hz
     out = tmp_path / "mocap.json"
     done = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "mocap.py"), str(path), "--frames", "60"]
+        [sys.executable, "-m", "bench.mocap", str(path), "--frames", "60"]
         + ["--clips", "2", "--json", str(out)],
+        cwd=ROOT,
         capture_output=True,
         text=True,
         timeout=120,

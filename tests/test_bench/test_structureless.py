@@ -107,10 +107,10 @@ def test_structureless_scenes_stacks_seeded_scenes():
 
 def test_bench_runs_end_to_end_on_tiny_input(tmp_path):
     out = tmp_path / "s.json"
-    cmd = [sys.executable, str(ROOT / "bench" / "structureless.py"), "--scenes", "2"]
+    cmd = [sys.executable, "-m", "bench.structureless", "--scenes", "2"]
     cmd += ["--frames", "40", "--kinds", "iid_noise", "rigid_bars", "--dim", "2"]
     cmd += ["--model", "rigidity", "--json", str(out)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     lines = dict(line.split("=", 1) for line in done.stdout.splitlines())
     assert set(lines) == {
