@@ -48,10 +48,11 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 
 default-model: install ## retrain the shipped relational.pt (about an hour on 2 cores)
 	@# two trainings of one network, joined into one file (docs/models.md): the weights for
-	@# scenes with rigid parts and for all 3-D input (planar arms of six kinds as the plane
-	@# z = 0, walking bodies in 3-D, scenes of independent movers and of no structure) and, for
-	@# 2-D scenes with no rigid part (3-D motion through one camera), the six planar files,
-	@# spatial arms and bodies through tilted cameras, and the 2-D movers
+	@# scenes with rigid parts and all 3-D input (six planar files: fixed and sliding lengths,
+	@# sliding links of a second law, hinges driven by one sine each, the stiff chains) and, for
+	@# 2-D scenes with no rigid part (3-D motion through one camera), the same six files with
+	@# fixed and sliding spatial arms and walking bodies through tilted cameras and 2-D scenes of
+	@# independent movers
 	$(PY) -m arms dataset=fixed workers=0 overwrite=true
 	@# sliding links at the periods of 1-2 per episode too, beside make dataset's 4-8
 	$(PY) -m arms dataset=dynamic slide_cycles=[1,2] out=data/dynamic_slow.h5 workers=0 overwrite=true
@@ -62,22 +63,22 @@ default-model: install ## retrain the shipped relational.pt (about an hour on 2 
 	  workers=0 overwrite=true
 	$(PY) -m arms dataset=spatial_fixed camera=tilted out=data/spatial_fixed_tilted.h5 \
 	  workers=0 overwrite=true
-	$(PY) -m arms dataset=bodies workers=0 overwrite=true
+	$(PY) -m arms dataset=spatial_dynamic camera=tilted seed=2 out=data/spatial_dynamic_tilted_s2.h5 \
+	  workers=0 overwrite=true
 	$(PY) -m arms dataset=bodies camera=tilted 'camera.tilt=[20,89]' seed=1 \
 	  out=data/bodies_camera.h5 workers=0 overwrite=true
-	$(PY) -m structure_learning.data.synthetic data/movers_2d.h5 --dim 2
-	$(PY) -m structure_learning.data.synthetic data/movers_3d.h5 --dim 3 --seed 1
+	$(PY) -m structure_learning.data.synthetic data/movers_2d.h5 --dim 2 --per-kind 100
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
-	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/bodies.h5 data/movers_3d.h5 \
-	  data/movers_2d.h5 out=data/default_mix.h5 overwrite=true lift=true
+	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
-	  data/bodies_camera.h5 data/movers_2d.h5 out=data/default_mix_projected.h5 overwrite=true
+	  data/spatial_dynamic_tilted_s2.h5 data/bodies_camera.h5 data/movers_2d.h5 \
+	  out=data/default_mix_projected.h5 overwrite=true
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
 	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model_planar
 	$(PY) train.py model=relational data.file=default_mix_projected.h5 data.split=unseen \
-	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
+	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=2 \
 	  hydra.run.dir=outputs/default_model_projected
 	$(VENV)/bin/structure-learning export outputs/default_model_planar \
 	  --out outputs/default_model_planar/planar.pt
