@@ -59,6 +59,19 @@ def _arm(rng: np.random.Generator, n_links: int, fork: bool, t: int, dynamic: bo
     return np.concatenate(kp, axis=1), links, np.stack(lens, 1)
 
 
+def _padded_arrays(n: int, t: int, k_max: int, e_max: int, dim: int):
+    """Empty episode arrays in the schema's padding (NaN positions, -1 indices): keypoints,
+    adjacency, object_id, links, link_length, n_keypoints."""
+    return (
+        np.full((n, t, k_max, dim), np.nan, np.float32),
+        np.zeros((n, k_max, k_max), np.uint8),
+        np.full((n, k_max), -1, np.int16),
+        np.full((n, e_max, 2), -1, np.int16),
+        np.full((n, t, e_max), np.nan, np.float32),
+        np.zeros(n, np.int16),
+    )
+
+
 def synthetic_episodes(
     n_per_family: int = 8,
     t: int = 50,
@@ -79,12 +92,9 @@ def synthetic_episodes(
     k_max = max(sum(a[0].shape[1] for a in arms) for arms in arms_per_ep)
     e_max = max(sum(len(a[1]) for a in arms) for arms in arms_per_ep)
     n = len(specs)
-    keypoints = np.full((n, t, k_max, dim), np.nan, np.float32)
-    adjacency = np.zeros((n, k_max, k_max), np.uint8)
-    object_id = np.full((n, k_max), -1, np.int16)
-    links = np.full((n, e_max, 2), -1, np.int16)
-    link_length = np.full((n, t, e_max), np.nan, np.float32)
-    n_keypoints = np.zeros(n, np.int16)
+    keypoints, adjacency, object_id, links, link_length, n_keypoints = _padded_arrays(
+        n, t, k_max, e_max, dim
+    )
     for e, arms in enumerate(arms_per_ep):
         kp, ln, ll, oid, off = [], [], [], [], 0
         for o, (akp, alinks, alens) in enumerate(arms):
@@ -418,12 +428,9 @@ def structureless_episodes(
     n, k_max = len(scenes), max(s[1].shape[1] for s in scenes)
     pairs = [np.argwhere(np.triu(a, 1)) for _, _, a in scenes]
     e_max = max(1, max(len(p) for p in pairs))
-    keypoints = np.full((n, t, k_max, dim), np.nan, np.float32)
-    adjacency = np.zeros((n, k_max, k_max), np.uint8)
-    object_id = np.full((n, k_max), -1, np.int16)
-    links = np.full((n, e_max, 2), -1, np.int16)
-    link_length = np.full((n, t, e_max), np.nan, np.float32)
-    n_keypoints = np.zeros(n, np.int16)
+    keypoints, adjacency, object_id, links, link_length, n_keypoints = _padded_arrays(
+        n, t, k_max, e_max, dim
+    )
     for e, ((_, x, a), p) in enumerate(zip(scenes, pairs)):
         kk = x.shape[1]
         keypoints[e, :, :kk] = x
