@@ -31,12 +31,10 @@ import warnings
 
 import numpy as np
 
-from bench.common import INPUT_ERRORS, figure, parser, pooled_scores, repo_path
+from bench.common import INPUT_ERRORS, figure, packaged_predictors, parser, pooled_scores, repo_path
 from structure_learning import infer_structure
 from structure_learning.data.synthetic import chain_adjacency, crowded_scene
 from structure_learning.data.synthetic import planar_chain as chain
-from structure_learning.inference.packaged import pretrained_files
-from structure_learning.inference.predictor import load_predictor
 
 CROWDED_KS = (10, 20, 50, 100)
 CROWDED_SEEDS = 3
@@ -103,9 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = parser("bench.chains", __doc__)
     ap.add_argument("files", nargs="*", help="packaged model files (.pt)")
     args = ap.parse_args(argv)
-    files = args.files or [str(pretrained_files()["relational"])]
     try:
-        predictors = [load_predictor(checkpoint=f) for f in files]
+        files, predictors = packaged_predictors(args.files)
     except INPUT_ERRORS as err:
         return ap.fail(str(err))
     for file, predictor in zip(files, predictors):

@@ -64,6 +64,16 @@ def load_model(name: str | None):
     return load_predictor(model=name)
 
 
+def packaged_predictors(files: Sequence[str]) -> tuple[list[str], list]:
+    """(files, a predictor for each): the packaged model files given, or the shipped default.
+    Raises one of INPUT_ERRORS for a file that is not a model."""
+    from structure_learning.inference.packaged import pretrained_files
+    from structure_learning.inference.predictor import load_predictor
+
+    files = list(files) or [str(pretrained_files()["relational"])]
+    return files, [load_predictor(checkpoint=f) for f in files]
+
+
 def train_config(overrides: Sequence[str] = ()):
     """conf/train.yaml composed with `overrides`, as `python train.py OVERRIDES` composes it
     (structure_learning.training imported first, as train.py imports it)."""

@@ -19,11 +19,17 @@ from collections import Counter
 
 import numpy as np
 
-from bench.common import INPUT_ERRORS, classify, figure, parser, pooled_scores, repo_path
+from bench.common import (
+    INPUT_ERRORS,
+    classify,
+    figure,
+    packaged_predictors,
+    parser,
+    pooled_scores,
+    repo_path,
+)
 from structure_learning import infer_structure
 from structure_learning.data.synthetic import synthetic_episodes
-from structure_learning.inference.packaged import pretrained_files
-from structure_learning.inference.predictor import load_predictor
 
 
 def kinds(scenes: int, frames: int, seed: int):
@@ -60,9 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.scenes < 1 or args.frames < 1:
         ap.error("--scenes and --frames take 1 or more")
-    files = args.files or [str(pretrained_files()["relational"])]
     try:
-        predictors = [load_predictor(checkpoint=f) for f in files]
+        files, predictors = packaged_predictors(args.files)
     except INPUT_ERRORS as err:
         return ap.fail(str(err))
     for file, predictor in zip(files, predictors):
