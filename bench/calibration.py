@@ -3,7 +3,8 @@ and reliability bins on held-out synthetic test sets.
 
     python -m bench.calibration [--model NAME|FILE.pt] [--episodes-per-structure 25]
                                 [--movers 10] [--seed 7] [--bins 10] [--planar FILE.h5]
-                                [--spatial FILE.h5] [--sets planar spatial movers]
+                                [--spatial FILE.h5] [--bodies FILE.h5]
+                                [--sets planar spatial bodies movers]
                                 [--figure PATH.png] [--json OUT] [--threads 1]
 
 Sets (every unordered pair of keypoints of every scene is one prediction; its label is
@@ -12,16 +13,18 @@ whether the pair is a link):
 - `planar`: planar arms, `python -m arms dataset=fixed episodes_per_structure=N seed=S`
   (eight families), all episodes of the file;
 - `spatial`: spatial arms, the same with `dataset=spatial_fixed`;
+- `bodies`: walking bodies (people, four-legged animals, trees between) through one camera,
+  `dataset=bodies camera=tilted camera.tilt=[20,89]`, 2-D images as a pose tracker gives;
 - `movers`: scenes of independent movers and no structure
   (structure_learning.data.synthetic.STRUCTURELESS_SCENES: `--movers` scenes per kind, in 2-D
   and 3-D, 6 keypoints, 200 frames), seeds apart from bench/structureless.py's.
 
 The arms files are generated into a temporary folder (one process; seconds) with a seed the
-shipped model was not trained on (it was trained on seed 0), unless `--planar` / `--spatial`
-name existing files. ECE: `structure_learning.metrics.expected_calibration_error`, `--bins`
+shipped model was not trained on (it was trained on seeds 0-2), unless `--planar` /
+`--spatial` / `--bodies` name existing files. ECE: `structure_learning.metrics.expected_calibration_error`, `--bins`
 equal-width bins weighted by their counts. Prints per set (name=value lines) `ece_<set>`,
 `pairs_<set>`, `link_rate_<set>` (the share of pairs that are links) and `mean_p_<set>` (the
-mean probability), and `ece_all` over the three pooled. `--figure` writes the reliability
+mean probability), and `ece_all` over the sets pooled. `--figure` writes the reliability
 diagram (the share of links against the mean probability per bin, one line per set, and the
 counts per bin); `--json` the bins.
 
@@ -43,21 +46,26 @@ import numpy as np
 
 from bench.common import load_model
 
-SETS = ("planar", "spatial", "movers")
-DATASETS = {"planar": "fixed", "spatial": "spatial_fixed"}
+SETS = ("planar", "spatial", "bodies", "movers")
+#: the generator's overrides of each arms set
+DATASETS = {
+    "planar": ["dataset=fixed"],
+    "spatial": ["dataset=spatial_fixed"],
+    "bodies": ["dataset=bodies", "camera=tilted", "camera.tilt=[20,89]"],
+}
 
 
 class BenchError(Exception):
     """A problem to report in one line."""
 
 
-def generate(dataset: str, out: Path, per_structure: int, seed: int) -> Path:
+def generate(overrides: list[str], out: Path, per_structure: int, seed: int) -> Path:
     """One arms file through the generator's command line (one worker process)."""
     cmd = [
         sys.executable,
         "-m",
         "arms",
-        f"dataset={dataset}",
+        *overrides,
         f"episodes_per_structure={per_structure}",
         f"seed={seed}",
         "workers=1",
@@ -68,7 +76,7 @@ def generate(dataset: str, out: Path, per_structure: int, seed: int) -> Path:
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0 or not out.is_file():
         last = (done.stderr.strip().splitlines() or ["no message"])[-1]
-        raise BenchError(f"python -m arms dataset={dataset} failed: {last}")
+        raise BenchError(f"python -m arms {' '.join(overrides)} failed: {last}")
     return out
 
 
@@ -173,6 +181,7 @@ def main(argv=None) -> int:
     ap.add_argument("--bins", type=int, default=10)
     ap.add_argument("--planar", default=None, help="an arms file instead of generating one")
     ap.add_argument("--spatial", default=None, help="an arms file instead of generating one")
+    ap.add_argument("--bodies", default=None, help="an arms file instead of generating one")
     ap.add_argument("--sets", nargs="+", default=list(SETS), choices=SETS)
     ap.add_argument("--figure", default=None, help="write the reliability diagram here (PNG)")
     ap.add_argument("--json", default=None, help="write ECE and bins here")

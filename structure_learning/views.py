@@ -472,10 +472,13 @@ def _search(ends: Ends) -> torch.Tensor:
     return theta.reshape(b, n, 4)[rows, value.reshape(b, n).argmin(1)]
 
 
-#: a 2-D scene whose most rigid near pair, after `rectify_plane`, varies in length by more than
-#: exp(PROJECTED_FROM) times what the scene's own jitter gives a rigid pair is taken for 3-D
-#: motion seen through one camera: no map of a plane makes any of its parts rigid
-PROJECTED_FROM = 0.5
+#: a 2-D scene is taken for 3-D motion seen through one camera where, after `rectify_plane`, a
+#: quarter of its keypoints have no near partner whose distance is rigid to within PROJECTED_FROM
+#: standard errors of what the scene's own jitter gives a rigid pair (`planar_excess`): one view
+#: of a plane makes every link of a planar mechanism rigid at once; 3-D motion leaves a few
+#: pairs rigid by accident (a bone that stays parallel to the image), not a quarter of the body
+PROJECTED_FROM = 3.0
+PLANAR_SHARE = 0.25  # the share of keypoints whose most rigid near pair the cue reads
 JITTER_FRAMES = 8  # fewer frames than this: no jitter estimate, the scene counts as planar
 
 
@@ -498,15 +501,18 @@ def jitter_variance(y: torch.Tensor, seen: torch.Tensor) -> torch.Tensor:
 
 
 def planar_excess(y: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """How far the most rigid part of each 2-D scene is from rigid, in units of its own noise.
+    """How far each 2-D scene is from a planar mechanism, in standard errors of its own noise.
 
-    y: [B, K, T, 2] positions (NaN where missing), after `rectify_plane`; mask [B, K] ->
-    [B] log(var_t log d / expected), minimised over each keypoint's pairs with its NEAREST
-    nearest partners, where expected = 2 sigma^2 / mean(d)^2 is what white noise of the
-    scene's `jitter_variance` sigma^2 gives a rigid pair. About 0 (or below) where some pair
-    is rigid: a planar mechanism under any view, noisy or not. Far above 0 where none is: 3-D
-    motion through one camera turns every rigid part out of the image plane. -inf where the
-    scene has too few keypoints or frames to tell (it then counts as planar)."""
+    y: [B, K, T, 2] positions (NaN where missing), after `rectify_plane`; mask [B, K] -> [B].
+    For each pair of a keypoint with its NEAREST nearest partners, z = log(var_t log d /
+    expected) / sqrt(2 / n), where expected = 2 sigma^2 / mean(d)^2 is what white noise of the
+    scene's `jitter_variance` sigma^2 gives a rigid pair over its n frames, and sqrt(2 / n) the
+    standard error of that log ratio; each keypoint takes its most rigid pair's z, and the scene
+    the value at its PLANAR_SHARE quantile over keypoints (the lower quartile: a quarter of the
+    keypoints have a pair at least as rigid). About 0 (or below) for a planar mechanism under
+    any view, noisy or not: each of its links is rigid. Far above 0 for 3-D motion through one
+    camera, where only pairs that happen to move parallel to the image stay rigid. -inf where
+    the scene has too few keypoints or frames to tell (it then counts as planar)."""
     b, k, t = y.shape[:3]
     out = torch.full((b,), -math.inf, dtype=torch.float64, device=y.device)
     if k < 2 or t < JITTER_FRAMES:
@@ -524,7 +530,11 @@ def planar_excess(y: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     mean_d = (d * w).sum(-1) / n.clamp(min=1.0)
     var = _variance(d.clamp(min=1e-300).log(), w, n.clamp(min=1.0))
     expected = 2.0 * sigma2[:, None] / mean_d.clamp(min=1e-300) ** 2
-    ratio = ((var + 1e-14) / (expected + 1e-14)).log()
-    ratio = torch.where((n >= JITTER_FRAMES) & ok, ratio, torch.full_like(ratio, math.inf))
-    low = ratio.amin(-1)
-    return torch.where(torch.isfinite(low), low, out)
+    z = ((var + 1e-14) / (expected + 1e-14)).log() / (2.0 / n.clamp(min=2.0)).sqrt()
+    z = torch.where((n >= JITTER_FRAMES) & ok, z, torch.full_like(z, math.inf))
+    per = torch.full((b, k), math.inf, dtype=z.dtype, device=y.device)
+    per = per.scatter_reduce(1, i, z, "amin").scatter_reduce(1, j, z, "amin")  # [B, K]
+    counted = torch.isfinite(per).sum(-1)
+    at = (PLANAR_SHARE * (counted - 1).clamp(min=0)).floor().long()
+    low = per.sort(-1).values.gather(1, at[:, None])[:, 0]
+    return torch.where(counted > 0, low, out)

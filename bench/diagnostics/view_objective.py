@@ -2,7 +2,7 @@
 map, and the cue that sends a scene to the default model's projected weights.
 
     python -m bench.diagnostics.view_objective [FILE.h5 ...] [--noise 0 0.01 0.03]
-                                               [--episodes 125] [--rigid-set F]
+                                               [--episodes 125] [--f1 [--checkpoint F]]
 
 For each 2-D file (default: data/fixed.h5, data/fixed_tilted.h5 and
 data/spatial_fixed_tilted.h5 where they exist; the test part of its unseen split, noise as in
@@ -10,19 +10,17 @@ data/spatial_fixed_tilted.h5 where they exist; the test part of its unseen split
 - `objective`: that of `structure_learning.views.search` at the map it picks, the mean of
   log(var_t log d_ij + eps) over the most rigid quarter of each keypoint's pairs with its nearest
   partners (lower: more rigid; -13.8 is the floor eps);
-- `excess`: `views.planar_excess` of the rectified scene, the most rigid near pair's
-  log(var_t log d / what the scene's own jitter gives a rigid pair); a scene above
-  `views.PROJECTED_FROM` goes to the projected weights of a joined relational file.
+- `excess`: `views.planar_excess` of the rectified scene: each keypoint's most rigid near pair,
+  its log(var_t log d / what the scene's own jitter gives a rigid pair) in standard errors, at
+  the lower quartile over the scene's keypoints; a scene above `views.PROJECTED_FROM` goes to
+  the projected weights of a joined relational file.
 Prints the 5 %, 50 % and 95 % quantiles of both over the scenes, and the share of scenes above
-PROJECTED_FROM; its figures are `projected_share_<file stem>_n<noise>=` (%). Run it again when
+PROJECTED_FROM; its figures are `projected_share_<file stem>_n<noise>=` (%). With `--f1` it
+also prints the pooled F1 of a joined relational file (default: the shipped one) with every
+scene read by its first weights, by its second, and as the cue sends them (figures
+`f1_first_`, `f1_second_`, `f1_cue_<file stem>_n<noise>=`): what the cue gains or costs. Run it again when
 the view search, the cue or PROJECTED_FROM change (docs/results.md, "One file for planar and
 projected scenes").
-
-With `--rigid-set F` it prints, instead, a cue measured and not used: at the map the search
-picks, the near pairs whose var_t log d is within a factor F of the most rigid one's, per
-keypoint of the scene. One view of a plane makes every link of a planar scene rigid at once;
-no map does that for a 3-D arm seen through one camera. Its 5 / 25 / 50 / 75 / 95 % quantiles
-per file and noise; figures `rigid_set_median_<file stem>_n<noise>=`.
 """
 
 from __future__ import annotations
@@ -32,7 +30,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from bench.common import INPUT_ERRORS, ROOT, figure, noisy, parser, read_test_part
+from bench.common import (
+    INPUT_ERRORS,
+    ROOT,
+    figure,
+    noisy,
+    parser,
+    pooled_scores,
+    read_test_part,
+)
 from structure_learning import views
 
 DEFAULT_FILES = [
@@ -59,32 +65,29 @@ def scene_objective(x: np.ndarray) -> tuple[float, float]:
     return float(views.objective(theta[:, None], ends)[0, 0]), excess
 
 
-def rigid_set_share(x: np.ndarray, factor: float) -> float:
-    """x [T, K, 2] -> at the search's map, the near pairs (`views.near_pairs`) whose
-    var_t log d is within `factor` of the most rigid near pair's, per keypoint."""
-    y, mask = rectified_scene(x)
-    x = y.double()
-    seen = torch.isfinite(x).all(-1) & mask[:, :, None]
-    x = torch.where(seen[..., None], x, torch.zeros_like(x))
-    i, j, ok = views.near_pairs(x, seen, mask)
-    i, j = i[0][ok[0]], j[0][ok[0]]
-    w = (seen[0, i] & seen[0, j]).double()  # [P, T] of the scene's near pairs
-    log_d = (x[0, i] - x[0, j]).pow(2).sum(-1).clamp(min=1e-300).sqrt().log()
-    n = w.sum(-1).clamp(min=2.0)
-    m = (log_d * w).sum(-1) / n
-    var = (((log_d - m[:, None]) ** 2) * w).sum(-1) / (n - 1)
-    return float((var <= factor * var.min()).sum()) / int(mask.sum())
-
-
 def planar_scenes(files: list[Path], noise_levels: list[float], episodes: int):
-    """(file, noise, test scenes [T, K, 2]) of each 2-D file and noise level."""
+    """(file, noise, test scenes [T, K, 2], their adjacencies) of each 2-D file and noise."""
     for f in files:
         scenes = read_test_part(f, "unseen", episodes)
         if not scenes or scenes[0].keypoints.shape[-1] != 2:
             print(f"{f.name:28s} no 2-D test scenes (3-D keypoints: no view search); skipped")
             continue
         for noise in noise_levels:
-            yield f, noise, [noisy(s, noise) for s in scenes]
+            yield f, noise, [noisy(s, noise) for s in scenes], [s.adjacency for s in scenes]
+
+
+def routed_f1(predictor, scenes: list[np.ndarray], truths: list[np.ndarray]) -> dict:
+    """Pooled F1 of a joined relational predictor with every scene sent to its first weights,
+    to its second, and as `views.PROJECTED_FROM` sends them."""
+    from unittest import mock
+
+    from structure_learning.models import relational
+
+    out = {}
+    for name, cut in (("first", np.inf), ("second", -np.inf), ("cue", views.PROJECTED_FROM)):
+        with mock.patch.object(relational, "PROJECTED_FROM", cut):
+            out[name] = pooled_scores(predictor.probabilities(scenes), truths)["f1"]
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,48 +95,50 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("files", nargs="*", help="default: the camera files of data/ that exist")
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.01, 0.03])
     ap.add_argument("--episodes", type=int, default=125)
+    ap.add_argument("--f1", action="store_true", help="also F1 per weight set and with the cue")
     ap.add_argument(
-        "--rigid-set", type=float, default=None, help="factor F of the rigid-set cue (above 1)"
+        "--checkpoint", default=None, help="a joined relational file (default: shipped)"
     )
     args = ap.parse_args(argv)
-    if args.rigid_set is not None and args.rigid_set <= 1:
-        ap.error("--rigid-set takes a factor above 1")
     if args.episodes < 1 or min(args.noise) < 0:
         ap.error("--episodes takes 1 or more, --noise 0 or more")
     torch.set_num_threads(1)
+    predictor = None
+    if args.f1:
+        from structure_learning.inference.predictor import load_predictor
+
+        try:
+            predictor = load_predictor(checkpoint=args.checkpoint)
+        except INPUT_ERRORS as err:
+            return ap.fail(str(err))
+        if getattr(predictor.network, "projected", None) is None:
+            return ap.fail(f"{predictor.checkpoint}: not a joined relational file (--f1)")
     files = [Path(f) for f in args.files] or [f for f in DEFAULT_FILES if f.is_file()]
     if not files:
         return ap.fail("no dataset files in data/ (make dataset); name them")
     for f in files:
         if not f.is_file():
             return ap.fail(f"{f}: no such dataset file")
-    if args.rigid_set is None:
-        print(f"{'file':28s} noise  objective q05 q50 q95    excess q05 q50 q95   projected")
-    else:
-        print(
-            f"{'file':28s} noise  near pairs within {args.rigid_set:g}x the most rigid, per keypoint:"
-        )
-        print(f"{'':28s}        q05   q25   q50   q75   q95")
+    head = f"{'file':28s} noise  objective q05 q50 q95    excess q05 q50 q95   projected"
+    print(head + ("   F1 first second    cue" if args.f1 else ""))
     figures = []
     try:
-        for f, noise, scenes in planar_scenes(files, args.noise, args.episodes):
+        for f, noise, scenes, truths in planar_scenes(files, args.noise, args.episodes):
             name = f"{f.stem}_n{noise:.3f}"
-            if args.rigid_set is not None:
-                v = np.array([rigid_set_share(x, args.rigid_set) for x in scenes])
-                q = np.quantile(v, [0.05, 0.25, 0.5, 0.75, 0.95])
-                print(f"{f.name:28s} {noise:5.3f} " + " ".join(f"{a:5.2f}" for a in q), flush=True)
-                figures.append((f"rigid_set_median_{name}", q[2], ".2f"))
-                continue
             v = np.array([scene_objective(x) for x in scenes])
             q = np.quantile(v[:, 0], [0.05, 0.5, 0.95])
             e = np.quantile(v[:, 1], [0.05, 0.5, 0.95])
             share = 100 * float((v[:, 1] > views.PROJECTED_FROM).mean())
-            print(
+            line = (
                 f"{f.name:28s} {noise:5.3f} {q[0]:7.2f} {q[1]:6.2f} {q[2]:6.2f}   "
-                f"{e[0]:7.2f} {e[1]:6.2f} {e[2]:6.2f}   {share:6.1f} %",
-                flush=True,
+                f"{e[0]:7.2f} {e[1]:6.2f} {e[2]:6.2f}   {share:6.1f} %"
             )
             figures.append((f"projected_share_{name}", share, ".1f"))
+            if predictor is not None:
+                f1 = routed_f1(predictor, scenes, truths)
+                line += f"   {f1['first']:8.4f} {f1['second']:6.4f} {f1['cue']:6.4f}"
+                figures += [(f"f1_{k}_{name}", f1[k], ".4f") for k in ("first", "second", "cue")]
+            print(line, flush=True)
     except INPUT_ERRORS as err:
         return ap.fail(str(err))
     for name, value, fmt in figures:

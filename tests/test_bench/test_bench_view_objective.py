@@ -1,9 +1,7 @@
 """bench.diagnostics.view_objective: the search's objective and the routing cue on planar
-scenes, the rigid-set cue, and 3-D files left out."""
+scenes, and 3-D files left out."""
 
 from __future__ import annotations
-
-import numpy as np
 
 from arms.schema import write_episodes
 from bench.diagnostics import view_objective
@@ -20,8 +18,6 @@ def test_a_frontal_planar_chain_is_rigid_and_stays_with_the_planar_weights():
     objective, excess = view_objective.scene_objective(x)
     assert objective < -10  # its links rigid to float precision: near the floor log(eps)
     assert excess < views.PROJECTED_FROM
-    share = view_objective.rigid_set_share(x, 3.0)
-    assert 0 < share <= 4  # near pairs per keypoint (each keypoint has at most 4)
 
 
 def test_the_table_per_file_and_noise_and_3d_files_skipped(tmp_path, capsys):
@@ -37,7 +33,16 @@ def test_the_table_per_file_and_noise_and_3d_files_skipped(tmp_path, capsys):
         "projected_share_fixed_n0.010",
     ]
     assert all(0 <= float(s.split("=")[1]) <= 100 for s in shares)
-    assert view_objective.main([str(planar), "--episodes", "2", "--rigid-set", "3"]) == 0
-    medians = [x for x in capsys.readouterr().out.splitlines() if x.startswith("rigid_set")]
-    assert len(medians) == 3 and np.isfinite(float(medians[0].split("=")[1]))
     assert view_objective.main([str(tmp_path / "missing.h5")]) == 2
+
+
+def test_f1_per_weight_set_and_with_the_cue(tmp_path, capsys):
+    planar = write_synthetic_datasets(tmp_path, n_per_family=1, t=60)["fixed"]
+    assert view_objective.main([str(planar), "--episodes", "2", "--noise", "0", "--f1"]) == 0
+    figures = dict(
+        line.split("=") for line in capsys.readouterr().out.splitlines() if line.startswith("f1_")
+    )
+    assert set(figures) == {f"f1_{k}_fixed_n0.000" for k in ("first", "second", "cue")}
+    assert all(0 <= float(v) <= 1 for v in figures.values())
+    # a frontal planar scene has its links rigid: the cue reads it with the first weights
+    assert figures["f1_cue_fixed_n0.000"] == figures["f1_first_fixed_n0.000"]

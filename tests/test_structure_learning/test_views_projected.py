@@ -59,6 +59,20 @@ def test_3d_motion_through_one_camera_has_none(seed, sigma):
     assert excess(with_noise(projected_chain(seed), sigma)) > views.PROJECTED_FROM
 
 
+@pytest.mark.parametrize("sigma", [0.0, 0.01])
+def test_one_pair_rigid_by_accident_does_not_make_3d_motion_planar(sigma):
+    # a body of 10 keypoints moving in 3-D with one bone that stays parallel to the image (a
+    # shank in a side view): that pair's image distance is rigid, the rest of the scene is not
+    x = (chain3d(8, t=150, seed=0) @ random_rotation(0).T)[..., :2]
+    t = np.linspace(0, 1, len(x))[:, None]
+    bone = x[:, :1] + np.stack([0.6 * np.cos(2 * t), 0.6 * np.sin(2 * t)], -1)
+    scene = np.concatenate([x, bone], 1)
+    assert excess(with_noise(scene, sigma)) > views.PROJECTED_FROM
+    # while a planar mechanism with the same keypoints but one counts as planar
+    planar = tilted_chain()
+    assert excess(with_noise(planar, sigma)) < views.PROJECTED_FROM
+
+
 def test_the_jitter_estimate_reads_the_noise_and_not_the_motion():
     x = tilted_chain()
     kp = torch.from_numpy(np.ascontiguousarray(x.swapaxes(0, 1))[None])
