@@ -116,7 +116,11 @@ def cells_md(all_rows: Sequence[Row]) -> list[str]:
         lowest = "–" if r.lowest is None else f"{r.lowest:.2f}"
         met = {None: "–", True: "yes", False: "no"}[r.met]
         time_s = r.cell.run_time().mean if r.cell else None
-        cells = [r.table, r.model, r.kinematics, str(f1.n), _pct(f1), f"{r.thesis:.2f}", delta]
+        model = r.model
+        fp = r.cell.stat("inter_structure_fp_rate") if r.cell else None
+        if fp is not None and fp.mean is not None:  # Table 5.3: false links between the arms
+            model += f" (inter-structure FP {100 * fp.mean:.2f} %)"
+        cells = [r.table, model, r.kinematics, str(f1.n), _pct(f1), f"{r.thesis:.2f}", delta]
         cells += [lowest, met, "–" if time_s is None else f"{time_s:.0f}"]
         cells += [r.cell.trainer if r.cell else "–", f"`{r.config_id[:6]}`"]
         lines.append("| " + " | ".join(cells) + " |")

@@ -38,6 +38,20 @@ def test_a_record_of_the_recipe_fills_its_cell_and_others_do_not(tmp_path):
     assert "| 5.2 | 1 of 10 (2) | 1 |" in "\n".join(D.headline_md(D.rows(tmp_path)))
 
 
+def test_table_5_3_rows_carry_the_inter_structure_false_positive_rate(tmp_path):
+    cell = next(r for r in D.rows(tmp_path) if r.table == "5.3" and r.kinematics == "fixed")
+    for seed, rate in ((0, 0.0002), (1, 0.0006)):
+        folder = tmp_path / f"multi-fixed-transformer-{cell.config_id}" / f"seed{seed}"
+        folder.mkdir(parents=True)
+        metrics = {"model": "transformer", "data": "multi", "kinematics": "fixed",
+                   "seed": seed, "config_id": cell.config_id, "trainer": "default",
+                   "test": {"f1": 0.81, "inter_structure_fp_rate": rate}}  # fmt: skip
+        (folder / METRICS).write_text(json.dumps(metrics))
+    table = "\n".join(D.cells_md(D.rows(tmp_path)))
+    assert "| 5.3 | transformer (inter-structure FP 0.04 %) | fixed | 2 |" in table
+    assert "| 5.3 | transformer | dynamic | 0 |" in table  # no record: no rate
+
+
 def test_blocks_are_replaced_between_their_markers():
     text = "a\n<!-- generated:x -->\nold\n<!-- /generated:x -->\nb\n"
     new, changed = D.replace_blocks(text, {"x": ["new"], "y": ["unused"]})
