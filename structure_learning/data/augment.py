@@ -34,10 +34,6 @@ class Augment:
     # whose inputs are computed once, can use them too; corruption.turned_copies); not part of
     # `active`
     copies: int = 0
-    # the view search of inference (`views.rectify_plane`) on every 2-D training batch, after
-    # the corruption and the merged scenes: a relational model whose weights read camera
-    # images (`RelationalConfig.view` "rectify") trains on the rectified images it will read
-    rectify: bool = False
     seed: int = field(default=0)
 
     def __post_init__(self) -> None:
@@ -48,7 +44,7 @@ class Augment:
 
     @property
     def active(self) -> bool:
-        return any_set(self, ("noise", "missing", "similarity", "remove", "merge", "rectify"))
+        return any_set(self, ("noise", "missing", "similarity", "remove", "merge"))
 
 
 def augment(cfg=None, **extra) -> Augment:

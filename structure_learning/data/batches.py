@@ -10,7 +10,6 @@ import torch
 from torch.utils.data import Dataset
 
 from structure_learning.data.augment import augment_batch, merge_scenes
-from structure_learning.views import rectify_plane
 from structure_learning.data.episodes import EpisodeTensors
 
 
@@ -93,8 +92,6 @@ class ObjectBatches(Dataset):
                 keypoints, mask, adjacency = merge_scenes(
                     keypoints, mask, adjacency, self.augment.merge, self.generator
                 )
-            if self.augment.rectify and keypoints.shape[-1] == 2:
-                keypoints = rectify_plane(keypoints, mask)
         batch = {
             "xy": xy,
             "jerk": jerk,

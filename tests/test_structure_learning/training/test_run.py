@@ -408,27 +408,3 @@ def test_val_threshold_reports_the_test_part_at_the_validation_parts_best_cut(ma
     assert (cut, fixed["val_threshold"]["val_f1"]) == M.f1_best_threshold(probs, adjacency, n_kp)
     with pytest.raises(DataError, match="model.threshold must be a probability, not 'half'"):
         train(make_cfg("lstm_baseline", "model.threshold=half", out="bad"))
-
-
-def test_relational_can_train_on_the_rectified_images_it_will_read(make_cfg):
-    """+augment.rectify=true: every 2-D training batch goes through the view search of
-    inference (after the camera and the noise), so a batch equals `views.rectify_plane` of the
-    same batch drawn without it; validation scenes stay as they are (the model rectifies them)."""
-    from structure_learning.training.run import build_datamodule
-    from structure_learning.views import rectify_plane
-
-    view = ["augment.camera.enabled=true", "augment.camera.tilt=[30,60]",
-            "augment.camera.perspective=[0,0.3]", "augment.noise=0.01"]  # fmt: skip
-    plain = build_datamodule(make_cfg("relational", *view))
-    rect = build_datamodule(make_cfg("relational", *view, "+augment.rectify=true"))
-    for dm in (plain, rect):
-        dm.setup("fit")
-    a, b = next(iter(plain.train_dataloader())), next(iter(rect.train_dataloader()))
-    assert torch.equal(a["episode"], b["episode"]) and a["keypoints"].shape[-1] == 2
-    want = rectify_plane(a["keypoints"], a["mask"])
-    seen = torch.isfinite(want)
-    assert not torch.allclose(a["keypoints"][seen], want[seen])  # the search did something
-    assert torch.equal(seen, torch.isfinite(b["keypoints"]))
-    assert torch.allclose(b["keypoints"][seen], want[seen], atol=1e-5)
-    va, vb = next(iter(plain.val_dataloader())), next(iter(rect.val_dataloader()))
-    assert torch.equal(va["keypoints"].nan_to_num(), vb["keypoints"].nan_to_num())
