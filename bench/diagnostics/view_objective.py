@@ -34,6 +34,7 @@ from bench.common import (
     INPUT_ERRORS,
     ROOT,
     figure,
+    load_model,
     noisy,
     parser,
     pooled_scores,
@@ -105,10 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     predictor = None
     if args.f1:
-        from structure_learning.inference.predictor import load_predictor
-
         try:
-            predictor = load_predictor(checkpoint=args.checkpoint)
+            predictor = load_model(args.checkpoint)
         except INPUT_ERRORS as err:
             return ap.fail(str(err))
         if getattr(predictor.network, "projected", None) is None:
