@@ -6,7 +6,7 @@
     structure-learning predict FOLDER | 'GLOB' | FILE... --out-dir DIR [--jobs N] [...]
     structure-learning models
     structure-learning export RUN_DIR_OR_CKPT --out FILE.pt
-    structure-learning join PLANAR.pt PROJECTED.pt --out FILE.pt
+    structure-learning join PLANAR.pt PROJECTED.pt [--spatial SPATIAL.pt] --out FILE.pt
 
 Problems with the user's input end with one line on stderr and exit code 2; with many files,
 one line per bad file (the others are done) and exit code 2 at the end.
@@ -127,13 +127,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     j = sub.add_parser(
         "join",
-        help="join two relational model files: one for planar scenes, one for projected 3-D",
+        help="join relational model files: planar scenes, projected 3-D, and 3-D input",
         description="Write one relational model file that reads 2-D scenes with a rigid part "
         "(a planar mechanism under any view) with PLANAR's weights and the others (3-D motion "
-        "through one camera) with PROJECTED's; 3-D input goes to PLANAR's.",
+        "through one camera) with PROJECTED's; 3-D input goes to SPATIAL's when given, else "
+        "to PLANAR's.",
     )
     j.add_argument("planar", metavar="PLANAR.pt")
     j.add_argument("projected", metavar="PROJECTED.pt")
+    j.add_argument("--spatial", metavar="SPATIAL.pt", help="weights for 3-D input")
     j.add_argument("--out", metavar="FILE.pt", required=True)
     return parser
 
@@ -311,11 +313,10 @@ def _packaged_lines(info: dict, sha256: str | None) -> list[str]:
     card = info.get("card") or {}
     lines = []
     runs = [("", info.get("train_command", ""), info.get("metrics") or {})]
-    projected = card.get("projected")
-    if isinstance(projected, dict):
-        runs.append(
-            ("projected weights: ", projected.get("train_command", ""), projected.get("metrics"))
-        )
+    for name in ("projected", "spatial"):
+        extra = card.get(name)
+        if isinstance(extra, dict):
+            runs.append((f"{name} weights: ", extra.get("train_command", ""), extra.get("metrics")))
     for label, command, metrics in runs:
         if metrics and metrics.get("f1") is not None:
             where = tested_on(command, card, sha256)
@@ -367,7 +368,7 @@ def _join(args) -> int:
     from structure_learning.inference.readers import InputError
 
     try:
-        path, sha = join_projected(args.planar, args.projected, args.out)
+        path, sha = join_projected(args.planar, args.projected, args.out, args.spatial)
     except InputError as e:
         return _fail(str(e))
     print(f"wrote {path} (sha256 {sha})")

@@ -16,9 +16,10 @@ A packaged model is a `torch.save`d dict of plain tensors and primitives only, s
                      "threshold", "source", "exported", "versions"} (what the run said)
 
 `structure-learning export RUN_DIR_OR_CKPT --out FILE.pt` writes one from a training run;
-`structure-learning join PLANAR.pt PROJECTED.pt --out FILE.pt` joins two relational files into
-one with `projected: true` (the second file's weights under `projected.`, its facts in
-card["projected"]).
+`structure-learning join PLANAR.pt PROJECTED.pt [--spatial SPATIAL.pt] --out FILE.pt` joins
+relational files into one with `projected: true` (the second file's weights under `projected.`,
+its facts in card["projected"]) and, with a third, `spatial: true` (under `spatial.`, facts in
+card["spatial"]).
 """
 
 from __future__ import annotations
@@ -353,51 +354,66 @@ def _write_checked(model: PackagedModel, out, fail) -> tuple[Path, str]:
 
 
 def join_projected(
-    planar: str | os.PathLike, projected: str | os.PathLike, out: str | os.PathLike
+    planar: str | os.PathLike,
+    projected: str | os.PathLike,
+    out: str | os.PathLike,
+    spatial: str | os.PathLike | None = None,
 ) -> tuple[Path, str]:
-    """One relational model file from two: `planar`'s weights for every scene with a rigid part
-    and for 3-D input, `projected`'s for the 2-D scenes that no view makes rigid
-    (`RelationalConfig.projected`). Both must be relational files of one configuration with
-    view "rectify". Returns (path written, its sha256); ModelFileError (one line) otherwise."""
+    """One relational model file from two or three: `planar`'s weights for every 2-D scene with
+    a rigid part, `projected`'s for the 2-D scenes that no view makes rigid
+    (`RelationalConfig.projected`), and all 3-D input through `spatial`'s when given
+    (`RelationalConfig.spatial`), else `planar`'s. All must be relational files of one
+    configuration with view "rectify". Returns (path written, its sha256); ModelFileError (one
+    line) otherwise."""
 
-    a, b = load_packaged(planar), load_packaged(projected)
-    for m in (a, b):
+    parts = {"planar": planar, "projected": projected}
+    if spatial is not None:
+        parts["spatial"] = spatial
+    loaded = {name: load_packaged(path) for name, path in parts.items()}
+    for m in loaded.values():
         if m.model != "relational":
-            raise ModelFileError(f"{m.path}: a {m.model} model; join takes two relational files")
-        if m.model_kwargs.get("projected"):
-            raise ModelFileError(f"{m.path} is joined already; join two single files")
+            raise ModelFileError(f"{m.path}: a {m.model} model; join takes relational files")
+        if m.model_kwargs.get("projected") or m.model_kwargs.get("spatial"):
+            raise ModelFileError(f"{m.path} is joined already; join single files")
         if m.model_kwargs.get("view") != "rectify":
             raise ModelFileError(
                 f"{m.path}: view {m.model_kwargs.get('view')!r}; join needs 'rectify'"
             )
-    if a.model_kwargs != b.model_kwargs:
-        diff = sorted(
-            k
-            for k in set(a.model_kwargs) | set(b.model_kwargs)
-            if a.model_kwargs.get(k) != b.model_kwargs.get(k)
-        )
-        raise ModelFileError(
-            f"{a.path} and {b.path} differ in {', '.join(diff)}; join needs one configuration"
-        )
+    a = loaded["planar"]
+    for b in loaded.values():
+        if a.model_kwargs != b.model_kwargs:
+            diff = sorted(
+                k
+                for k in set(a.model_kwargs) | set(b.model_kwargs)
+                if a.model_kwargs.get(k) != b.model_kwargs.get(k)
+            )
+            raise ModelFileError(
+                f"{a.path} and {b.path} differ in {', '.join(diff)}; join needs one configuration"
+            )
     state = dict(a.state_dict)
-    state.update({f"projected.{k}": v for k, v in b.state_dict.items()})
+    card = dict(a.card)
+    kwargs = dict(a.model_kwargs)
+    for name in ("projected", "spatial"):
+        b = loaded.get(name)
+        if b is None:
+            continue
+        state.update({f"{name}.{k}": v for k, v in b.state_dict.items()})
+        kwargs[name] = True
+        card[name] = {
+            "file_sha256": b.sha256,
+            "train_command": b.train_command,
+            "metrics": dict(b.metrics),
+            "source": b.card.get("source"),
+        }
     joined = PackagedModel(
         model=a.model,
-        model_kwargs={**a.model_kwargs, "projected": True},
+        model_kwargs=kwargs,
         feature_config=dict(a.feature_config),
         state_dict=state,
         input=dict(a.input),
         train_command=a.train_command,
         metrics=dict(a.metrics),
-        card={
-            **a.card,
-            "projected": {
-                "file_sha256": b.sha256,
-                "train_command": b.train_command,
-                "metrics": dict(b.metrics),
-                "source": b.card.get("source"),
-            },
-        },
+        card=card,
     )
     return _write_checked(
         joined,

@@ -87,10 +87,14 @@ class RelationalConfig:
     view: str = "rectify"
     # a second set of the same network's weights for the 2-D scenes that no view makes rigid
     # (3-D motion seen through one camera: `views.planar_excess` above `views.PROJECTED_FROM`);
-    # every other scene, and all 3-D input, goes through the first set. Its weights come from
-    # another trained file (`structure-learning join`); training never sets it (needs view
-    # "rectify", which finds the scenes' rigid parts)
+    # every other scene, and 3-D input unless `spatial`, goes through the first set. Its
+    # weights come from another trained file (`structure-learning join`); training never sets
+    # it (needs view "rectify", which finds the scenes' rigid parts)
     projected: bool = False
+    # a third set for all 3-D input (a 3-D tracker's keypoints): trained on 3-D scenes, with
+    # independent movers among them, so it need not read the planar files' rule that every
+    # scene is one object; joined like `projected`, never trained as part of this model
+    spatial: bool = False
 
     def __post_init__(self) -> None:
         if self.view not in VIEWS:
@@ -608,7 +612,9 @@ class Relational(nn.Module):
         # the candidate edges of each keypoint's `candidates` nearest partners (None: never)
         self.sparse_from = SPARSE_FROM
         self.candidates = CANDIDATES
-        self.projected = Relational(replace(config, projected=False)) if config.projected else None
+        single = replace(config, projected=False, spatial=False)
+        self.projected = Relational(single) if config.projected else None
+        self.spatial = Relational(single) if config.spatial else None
 
     def uses_edge_list(self, k: int) -> bool:
         """Whether a scene of k keypoint slots goes through `edge_logits` (in eval mode, from
@@ -625,11 +631,14 @@ class Relational(nn.Module):
     def forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         # keypoints: [B, K, T, D] raw positions, D = 2 or 3 (NaN = missing); mask: [B, K]
         # -> logits [B, K, K]
-        if self.projected is not None and self.training:
+        if (self.projected is not None or self.spatial is not None) and self.training:
             raise RuntimeError(
-                "a model with projected=true is joined from two trained files "
+                "a model with projected=true or spatial=true is joined from trained files "
                 "(structure-learning join), not trained"
             )
+        if self.spatial is not None and keypoints.shape[-1] == 3:
+            self.spatial.sparse_from, self.spatial.candidates = self.sparse_from, self.candidates
+            return self.spatial._plain_forward(keypoints, mask)
         if self.config.view == "rectify" and keypoints.shape[-1] == 2 and not self.training:
             keypoints = rectify_plane(keypoints, mask)
             if self.projected is not None:

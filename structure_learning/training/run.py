@@ -455,13 +455,14 @@ def _init_file(cfg: DictConfig):
 def _start_from(init, module: StructureModule, dm) -> StructureModule:
     """`module` with the weights of `init` (a PackagedModel): its model and model.net must be
     the run's (k_max follows the data up to the file's; a joined relational file's planar
-    weights start a model without `projected`) and, for feature models, its features."""
+    weights start a model without `projected` or `spatial`) and, for feature models, its
+    features."""
     mine = module.hparams
     if init.model != mine.model:
         raise DataError(f"init {init.path} holds model {init.model}; pass model={init.model}")
     ours = dict(mine.model_kwargs)
-    keep_projected = bool(ours.get("projected"))
-    skip = {"k_max"} | (set() if keep_projected else {"projected"})
+    joined = {n for n in ("projected", "spatial") if not ours.get(n)}  # sets the run has not
+    skip = {"k_max"} | joined
     try:  # every field, defaults filled in, so a file that names fewer compares alike
         theirs = dataclasses.asdict(model_config(init.model, **init.model_kwargs))
     except (TypeError, ValueError) as err:
@@ -491,9 +492,7 @@ def _start_from(init, module: StructureModule, dm) -> StructureModule:
                 f"init {init.path} takes at most {k_file} keypoints; the data have up to {dm.k_max}"
             )
         module = StructureModule(**{**dict(mine), "model_kwargs": {**ours, "k_max": k_file}})
-    state = {
-        k: v for k, v in init.state_dict.items() if keep_projected or not k.startswith("projected.")
-    }
+    state = {k: v for k, v in init.state_dict.items() if k.split(".", 1)[0] not in joined}
     try:
         module.net.load_state_dict(state)
     except RuntimeError:  # names or shapes of the weights differ from the model's

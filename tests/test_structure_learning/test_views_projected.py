@@ -1,5 +1,6 @@
 """Planar scenes and 3-D motion through one camera: `views.planar_excess`, the relational
-model's second set of weights for projected scenes (`projected: true`), and `join`."""
+model's second set of weights for projected scenes (`projected: true`), its third for 3-D input
+(`spatial: true`), and `join`."""
 
 import numpy as np
 import pytest
@@ -130,6 +131,24 @@ def test_projected_scenes_go_through_the_second_weights_and_planar_ones_do_not()
         assert torch.allclose(joined(kp3, mask), plain(kp3, mask), atol=1e-5)
 
 
+def test_3d_input_goes_through_the_spatial_weights_and_2d_input_never_does():
+    torch.manual_seed(0)
+    joined = Relational(tiny_config(projected=True, spatial=True)).eval()
+    two = Relational(tiny_config(projected=True)).eval()
+    two.load_state_dict({k: v for k, v in joined.state_dict().items() if "spatial." not in k})
+    with torch.no_grad():
+        joined.spatial.out.bias.fill_(50.0)  # the 3-D weights: every pair linked
+        kp, mask = batch(tilted_chain()[:, :5], projected_chain()[:120])
+        assert torch.allclose(joined(kp, mask), two(kp, mask), atol=1e-5)
+        kp3 = torch.from_numpy(chain3d(4, t=120, seed=2).swapaxes(0, 1)[None].astype(np.float32))
+        mask3 = torch.ones(kp3.shape[:2], dtype=torch.bool)
+        off = ~torch.eye(kp3.shape[1], dtype=torch.bool)
+        assert (joined(kp3, mask3)[0][off] > 40).all()
+        assert not (two(kp3, mask3)[0][off] > 40).all()
+    with pytest.raises(RuntimeError, match="join"):
+        Relational(tiny_config(spatial=True)).train()(kp3, mask3)
+
+
 def test_a_joined_model_is_not_trained_and_needs_the_rectification():
     net = Relational(tiny_config(projected=True))
     kp, mask = batch(tilted_chain())
@@ -172,6 +191,27 @@ def test_join_writes_one_file_that_loads_safely_and_predicts(tmp_path):
     assert all(np.isfinite(q).all() for q in p)
 
 
+def test_join_with_spatial_weights_keeps_all_three_sets(tmp_path, capsys):
+    a = packaged_relational(tmp_path / "planar.pt", 0)
+    b = packaged_relational(tmp_path / "projected.pt", 1)
+    c = packaged_relational(tmp_path / "spatial.pt", 2)
+    out = tmp_path / "joined.pt"
+    assert cli(["join", str(a), str(b), "--spatial", str(c), "--out", str(out)]) == 0
+    joined = load_packaged(out)
+    assert joined.model_kwargs["projected"] is True and joined.model_kwargs["spatial"] is True
+    assert joined.card["spatial"]["train_command"] == "tiny 2"
+    for prefix, part in (("", a), ("projected.", b), ("spatial.", c)):
+        for k, v in load_packaged(part).state_dict.items():
+            assert torch.equal(joined.state_dict[prefix + k], v)
+    wide = packaged_relational(tmp_path / "wide.pt", 3, hidden=16)
+    with pytest.raises(ModelFileError, match="differ in hidden"):
+        join_projected(a, b, tmp_path / "x.pt", spatial=wide)
+    with pytest.raises(ModelFileError, match="joined already"):
+        join_projected(a, b, tmp_path / "x.pt", spatial=out)
+    p = predictor_from_packaged(joined).probabilities([chain3d(4, t=120, seed=1)])
+    assert p[0].shape == (5, 5) and np.isfinite(p[0]).all()
+
+
 def test_join_refuses_files_it_cannot_join(tmp_path, tiny_packaged, capsys):
     a = packaged_relational(tmp_path / "planar.pt", 0)
     wide = packaged_relational(tmp_path / "wide.pt", 1, hidden=16)
@@ -179,7 +219,7 @@ def test_join_refuses_files_it_cannot_join(tmp_path, tiny_packaged, capsys):
     for other, words in [
         (wide, "differ in hidden"),
         (plane, "view 'plane'"),
-        (tiny_packaged, "join takes two relational files"),
+        (tiny_packaged, "join takes relational files"),
     ]:
         with pytest.raises(ModelFileError, match=words):
             join_projected(a, other, tmp_path / "x.pt")
