@@ -1,26 +1,31 @@
 """A packaged model on the test parts of dataset files, clean and under keypoint noise.
 
     python -m bench.files FILE.h5[:SPLIT] ... [--noise 0 0.01 0.03] [--episodes 250]
-                          [--checkpoint FILE.pt] [--seed 0] [--threads 1]
+                          [--checkpoint FILE.pt] [--lift] [--seed 0] [--threads 1]
 
 For each file (default: data/fixed.h5; split `unseen` unless `:SPLIT` is given) the first
 --episodes test episodes go through the predictor (default: the shipped model), as
 `structure-learning predict` runs them (planar, camera-image or 3-D keypoints alike), with
 Gaussian noise of sigma = a fraction of each episode's mean link length added to every
-coordinate (seeded per episode). Prints pooled F1, false and missed links, and CPU ms per scene
+coordinate (seeded per episode). `--lift` gives planar files' scenes as a 3-D tracker would:
+x-y-z keypoints in the plane of motion, turned by a random rotation per episode (the noise is
+then 3-D). Prints pooled F1, false and missed links, and CPU ms per scene
 for every (file, noise), then the figure `f1_min=`, the lowest F1 of the table.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from bench.common import (
     CLOCKS,
     INPUT_ERRORS,
     ROOT,
+    Scene,
     figure,
     noisy,
     parser,
@@ -33,12 +38,25 @@ from structure_learning.inference.predictor import load_predictor
 CLOCK = CLOCKS["cpu"]
 
 
+def lifted(scene: Scene, seed: int) -> Scene:
+    """A planar scene [T, K, 2] as 3-D keypoints [T, K, 3]: the plane z = 0 turned by a random
+    rotation drawn from (seed, episode); a 3-D scene is returned as it is."""
+    x = scene.keypoints
+    if x.shape[-1] == 3:
+        return scene
+    q, r = np.linalg.qr(np.random.default_rng([seed, scene.episode, 3]).normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    x3 = np.concatenate([x, np.zeros_like(x[..., :1])], -1) @ q.T
+    return dataclasses.replace(scene, keypoints=x3)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = parser("bench.files", __doc__)
     ap.add_argument("files", nargs="*", help="FILE.h5 or FILE.h5:SPLIT")
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.01, 0.03])
     ap.add_argument("--episodes", type=int, default=250)
     ap.add_argument("--checkpoint", default=None, help="a packaged model (default: shipped)")
+    ap.add_argument("--lift", action="store_true", help="planar scenes as turned 3-D keypoints")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
@@ -66,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
             scenes = read_test_part(path, split, args.episodes)
         except INPUT_ERRORS as err:
             return ap.fail(f"{path}: {err}")
+        if args.lift:
+            scenes = [lifted(s, args.seed) for s in scenes]
         for noise in args.noise:
             x = [noisy(s, noise, args.seed) for s in scenes]
             t0 = CLOCK()

@@ -74,3 +74,20 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
     assert ap.fail("no such file") == 2
     assert capsys.readouterr().err == "bench.example: no such file\n"
     assert ap.description == "What it measures."
+
+
+def test_bench_files_lift_keeps_a_planar_scenes_distances_out_of_its_plane(tmp_path):
+    from bench.files import lifted
+
+    path = write_synthetic_datasets(tmp_path, n_per_family=2, t=40)["multi_fixed"]
+    s = common.read_test_part(path, "unseen", n=1)[0]
+    up = lifted(s, seed=0)
+    assert up.keypoints.shape == s.keypoints.shape[:2] + (3,)
+    assert np.ptp(up.keypoints[..., 2]) > 0  # turned out of the plane z = 0
+
+    def dist(x):
+        return np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
+
+    assert np.allclose(dist(up.keypoints), dist(s.keypoints))
+    assert np.array_equal(lifted(s, seed=0).keypoints, up.keypoints)
+    assert lifted(up, seed=1) is up  # 3-D already
