@@ -46,13 +46,14 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
 	  overwrite=true $(ARGS)
 
-default-model: install ## retrain the shipped relational.pt (about an hour on 2 cores)
-	@# two trainings of one network, joined into one file (docs/models.md): the weights for
-	@# scenes with rigid parts and all 3-D input (six planar files: fixed and sliding lengths,
-	@# sliding links of a second law, hinges driven by one sine each, the stiff chains) and, for
-	@# 2-D scenes with no rigid part (3-D motion through one camera), the same six files with
-	@# fixed and sliding spatial arms and walking bodies through tilted cameras and 2-D scenes of
-	@# independent movers
+default-model: install ## retrain the shipped relational.pt (about two hours on 2 cores)
+	@# three trainings of one network, joined into one file (docs/models.md): the weights for
+	@# 2-D scenes with rigid parts (six planar files: fixed and sliding lengths, sliding links
+	@# of a second law, hinges driven by one sine each, the stiff chains); for 2-D scenes with
+	@# no rigid part (3-D motion through one camera), the same six files with fixed and sliding
+	@# spatial arms and walking bodies through tilted cameras and 2-D scenes of independent
+	@# movers; and for all 3-D input, the six files as 3-D keypoints (z = 0) with fixed and
+	@# sliding spatial arms, walking bodies and independent movers in 3-D
 	$(PY) -m arms dataset=fixed workers=0 overwrite=true
 	@# sliding links at the periods of 1-2 per episode too, beside make dataset's 4-8
 	$(PY) -m arms dataset=dynamic slide_cycles=[1,2] out=data/dynamic_slow.h5 workers=0 overwrite=true
@@ -68,24 +69,39 @@ default-model: install ## retrain the shipped relational.pt (about an hour on 2 
 	$(PY) -m arms dataset=bodies camera=tilted 'camera.tilt=[20,89]' seed=1 \
 	  out=data/bodies_camera.h5 workers=0 overwrite=true
 	$(PY) -m structure_learning.data.synthetic data/movers_2d.h5 --dim 2 --per-kind 100
+	$(PY) -m arms dataset=spatial_fixed seed=2 out=data/spatial_fixed_s2.h5 workers=0 overwrite=true
+	$(PY) -m arms dataset=spatial_dynamic seed=2 out=data/spatial_dynamic_s2.h5 workers=0 \
+	  overwrite=true
+	$(PY) -m arms dataset=bodies workers=0 overwrite=true
+	$(PY) -m structure_learning.data.synthetic data/movers_3d.h5 --dim 3 --per-kind 100 --seed 1
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
 	  data/spatial_dynamic_tilted_s2.h5 data/bodies_camera.h5 data/movers_2d.h5 \
 	  out=data/default_mix_projected.h5 overwrite=true
+	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
+	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_s2.h5 \
+	  data/spatial_dynamic_s2.h5 data/bodies.h5 data/movers_3d.h5 \
+	  out=data/default_mix_spatial.h5 lift=true overwrite=true
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
 	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model_planar
 	$(PY) train.py model=relational data.file=default_mix_projected.h5 data.split=unseen \
 	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=2 \
 	  hydra.run.dir=outputs/default_model_projected
+	$(PY) train.py model=relational data.file=default_mix_spatial.h5 data.split=unseen \
+	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
+	  hydra.run.dir=outputs/default_model_spatial
 	$(VENV)/bin/structure-learning export outputs/default_model_planar \
 	  --out outputs/default_model_planar/planar.pt
 	$(VENV)/bin/structure-learning export outputs/default_model_projected \
 	  --out outputs/default_model_projected/projected.pt
+	$(VENV)/bin/structure-learning export outputs/default_model_spatial \
+	  --out outputs/default_model_spatial/spatial.pt
 	$(VENV)/bin/structure-learning join outputs/default_model_planar/planar.pt \
-	  outputs/default_model_projected/projected.pt --out structure_learning/pretrained/relational.pt
+	  outputs/default_model_projected/projected.pt --spatial outputs/default_model_spatial/spatial.pt \
+	  --out structure_learning/pretrained/relational.pt
 
 train: install ## one training run (pass ARGS="model=transformer data=unseen")
 	$(PY) train.py $(ARGS)

@@ -178,13 +178,18 @@ def _check_content(content, path: Path) -> PackagedModel:
 #: its record: name of the recipe}. The joined relational.pt of 2026-12-18: its planar run read
 #: default_mix.h5 as mix_D.h5, its projected run default_mix_projected.h5 as mix_E.h5; the
 #: file shipped since 2026-12-24 keeps those planar weights (and their record) beside
-#: projected weights whose run read default_mix_projected.h5 as default_mix_projected2.h5.
+#: projected weights whose run read default_mix_projected.h5 as default_mix_projected2.h5, with
+#: and then without (the second entry) its spatial weights.
 RECORDED_NAMES = {
     "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
         "mix_D.h5": "default_mix.h5",
         "mix_E.h5": "default_mix_projected.h5",
     },
     "3400e4555ae3d41b6e0fabe939ed8f9afe318569fb1154f7ce73bc887ef0a1c9": {
+        "mix_D.h5": "default_mix.h5",
+        "default_mix_projected2.h5": "default_mix_projected.h5",
+    },
+    "6d223eb1ce0fa95a9cd4e8f51c03cbb20238d9afcbb1fa3aef53cd8726448b8e": {
         "mix_D.h5": "default_mix.h5",
         "default_mix_projected2.h5": "default_mix_projected.h5",
     },

@@ -91,9 +91,10 @@ class RelationalConfig:
     # weights come from another trained file (`structure-learning join`); training never sets
     # it (needs view "rectify", which finds the scenes' rigid parts)
     projected: bool = False
-    # a third set for all 3-D input (a 3-D tracker's keypoints): trained on 3-D scenes, with
-    # independent movers among them, so it need not read the planar files' rule that every
-    # scene is one object; joined like `projected`, never trained as part of this model
+    # a third set for the 3-D scenes with no rigid part (`views.planar_excess` above
+    # `views.PROJECTED_FROM`: independent movers, noise), trained on 3-D scenes with independent
+    # movers among them, so it does not read every scene as one object as the first set does;
+    # 3-D scenes with a rigid part keep the first set. Joined like `projected`, never trained
     spatial: bool = False
 
     def __post_init__(self) -> None:
@@ -637,12 +638,11 @@ class Relational(nn.Module):
                 "(structure-learning join), not trained"
             )
         if self.spatial is not None and keypoints.shape[-1] == 3:
-            self.spatial.sparse_from, self.spatial.candidates = self.sparse_from, self.candidates
-            return self.spatial._plain_forward(keypoints, mask)
+            return self._gated_forward(keypoints, mask, self.spatial)
         if self.config.view == "rectify" and keypoints.shape[-1] == 2 and not self.training:
             keypoints = rectify_plane(keypoints, mask)
             if self.projected is not None:
-                return self._gated_forward(keypoints, mask)
+                return self._gated_forward(keypoints, mask, self.projected)
         return self._plain_forward(keypoints, mask)
 
     def _plain_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -650,18 +650,21 @@ class Relational(nn.Module):
             return self._sparse_forward(keypoints, mask)
         return self.dense_forward(keypoints, mask)
 
-    def _gated_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """Rectified 2-D scenes: those with a rigid part through the first weights, the others
-        (`views.planar_excess` above `views.PROJECTED_FROM`) through `projected`'s."""
+    def _gated_forward(
+        self, keypoints: torch.Tensor, mask: torch.Tensor, other: Relational
+    ) -> torch.Tensor:
+        """Scenes with a rigid part through the first weights, the others (`views.planar_excess`
+        above `views.PROJECTED_FROM`) through `other`'s: `projected` for rectified 2-D scenes,
+        `spatial` for 3-D ones."""
         far = planar_excess(keypoints, mask) > PROJECTED_FROM
-        self.projected.sparse_from, self.projected.candidates = self.sparse_from, self.candidates
+        other.sparse_from, other.candidates = self.sparse_from, self.candidates
         if not far.any():
             return self._plain_forward(keypoints, mask)
         if far.all():
-            return self.projected._plain_forward(keypoints, mask)
+            return other._plain_forward(keypoints, mask)
         out = keypoints.new_empty(mask.shape + mask.shape[-1:])
         out[~far] = self._plain_forward(keypoints[~far], mask[~far]).to(out.dtype)
-        out[far] = self.projected._plain_forward(keypoints[far], mask[far]).to(out.dtype)
+        out[far] = other._plain_forward(keypoints[far], mask[far]).to(out.dtype)
         return out
 
     def _sparse_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

@@ -131,7 +131,9 @@ def test_projected_scenes_go_through_the_second_weights_and_planar_ones_do_not()
         assert torch.allclose(joined(kp3, mask), plain(kp3, mask), atol=1e-5)
 
 
-def test_3d_input_goes_through_the_spatial_weights_and_2d_input_never_does():
+def test_3d_scenes_without_a_rigid_part_go_through_the_spatial_weights_and_no_2d_scene_does():
+    from structure_learning.data.synthetic import random_walks_scene
+
     torch.manual_seed(0)
     joined = Relational(tiny_config(projected=True, spatial=True)).eval()
     two = Relational(tiny_config(projected=True)).eval()
@@ -140,11 +142,12 @@ def test_3d_input_goes_through_the_spatial_weights_and_2d_input_never_does():
         joined.spatial.out.bias.fill_(50.0)  # the 3-D weights: every pair linked
         kp, mask = batch(tilted_chain()[:, :5], projected_chain()[:120])
         assert torch.allclose(joined(kp, mask), two(kp, mask), atol=1e-5)
-        kp3 = torch.from_numpy(chain3d(4, t=120, seed=2).swapaxes(0, 1)[None].astype(np.float32))
-        mask3 = torch.ones(kp3.shape[:2], dtype=torch.bool)
+        walks = random_walks_scene(k=5, t=120, dim=3, seed=1)[0]
+        kp3, mask3 = batch(chain3d(4, t=120, seed=2), walks)  # rigid links / none at all
         off = ~torch.eye(kp3.shape[1], dtype=torch.bool)
-        assert (joined(kp3, mask3)[0][off] > 40).all()
-        assert not (two(kp3, mask3)[0][off] > 40).all()
+        out, alone = joined(kp3, mask3), two(kp3, mask3)
+        assert torch.allclose(out[0], alone[0], atol=1e-5)  # a rigid part: the first weights
+        assert (out[1][off] > 40).all() and not (alone[1][off] > 40).all()
     with pytest.raises(RuntimeError, match="join"):
         Relational(tiny_config(spatial=True)).train()(kp3, mask3)
 

@@ -174,3 +174,15 @@ def test_the_motion_check_costs_little_next_to_the_model():
         still_keypoints(x)
     check = (time.process_time() - start) / 10
     assert check < 0.05 * whole, (check, whole)
+
+
+@pytest.mark.parametrize("kind", ["iid_noise", "random_walks", "smooth_paths", "single_keypoints"])
+def test_the_default_model_claims_no_link_between_independent_movers_in_3d(kind):
+    """3-D keypoints of which none keeps a rigid partner go through the weights trained with
+    independent movers (`spatial`); the planar weights link such scenes as one object."""
+    from structure_learning.data.synthetic import STRUCTURELESS_SCENES
+
+    for seed in range(3):
+        x, _ = STRUCTURELESS_SCENES[kind](k=6, t=200, dim=3, seed=seed)
+        r = infer_structure(x)
+        assert r.edges == [], (kind, seed, r.edges)

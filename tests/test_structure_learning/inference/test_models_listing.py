@@ -68,7 +68,7 @@ def _default_model_recipe() -> str:
 def test_the_default_models_data_are_named_as_the_makefile_writes_them(listing):
     recipe = _default_model_recipe()
     made = set(re.findall(r"data\.file=(\S+)", recipe))
-    assert made == {"default_mix.h5", "default_mix_projected.h5"}
+    assert made == {"default_mix.h5", "default_mix_projected.h5", "default_mix_spatial.h5"}
     block = "\n".join(_block(listing, "relational"))
     printed = set(re.findall(r"data\.file=(\S+)", block))
     tested = set(re.findall(r"on the test part of (\S+),", block))
