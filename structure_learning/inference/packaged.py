@@ -366,8 +366,8 @@ def join_projected(
 ) -> tuple[Path, str]:
     """One relational model file from two or three: `planar`'s weights for every 2-D scene with
     a rigid part, `projected`'s for the 2-D scenes that no view makes rigid
-    (`RelationalConfig.projected`), and all 3-D input through `spatial`'s when given
-    (`RelationalConfig.spatial`), else `planar`'s. All must be relational files of one
+    (`RelationalConfig.projected`), and the 3-D scenes with no rigid part through `spatial`'s
+    when given (`RelationalConfig.spatial`), else `planar`'s. All must be relational files of one
     configuration with view "rectify". Returns (path written, its sha256); ModelFileError (one
     line) otherwise."""
 
