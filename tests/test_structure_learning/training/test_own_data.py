@@ -185,7 +185,8 @@ def test_init_from_the_shipped_joined_relational_file_starts_its_planar_weights(
         tmp_path, tmp_path / "run",
     )  # fmt: skip
     _, objects = train(cfg)
-    planar = {k: v for k, v in load_packaged(shipped).state_dict.items() if "projected." not in k}
+    state = load_packaged(shipped).state_dict
+    planar = {k: v for k, v in state.items() if not k.startswith(("projected.", "spatial."))}
     trained = objects["module"].net.state_dict()
     assert trained.keys() == planar.keys()
     assert all(torch.equal(trained[k], planar[k]) for k in planar)
