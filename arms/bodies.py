@@ -40,7 +40,7 @@ CAPSULE_RADIUS = 0.02  # of the body's size; the geoms are for pictures only
 class Segment:
     """One rigid segment; its joint acts at its origin, `pos` in the parent's frame (m).
 
-    role: what drives it (arms.body_motion): root, trunk, neck, tail, leg, arm.
+    role: what drives it (arms.body_motion): root, trunk, neck, tail, leg, arm, collar.
     kind: the BODY_LINK_TYPES name of the links to its keypoints.
     limb, level: the limb it belongs to (its gait phase) and the joints from the limb's root
     (0 hip or shoulder, 1 knee or elbow, ...). axis: a hinge's axis; a positive angle flexes.
@@ -160,7 +160,15 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
 
     spine: 17 keypoints (pelvis, spine, thorax, neck, head; hips, knees, ankles; shoulders,
     elbows, wrists), balls at the spine and thorax; toes: 18 (no spine joint: the waist ball
-    sits at the pelvis; ankles are hinges and the toes keypoints)."""
+    sits at the pelvis; ankles are hinges and the toes keypoints).
+
+    Skeletons put their trunk keypoints differently (a pose tracker's pelvis between the hip
+    joints, a motion-capture root above and behind them; a thorax at the shoulders' height or
+    below it), so the pelvis keypoint lies 0-7.5 % of the height above the hips and 0-3.5 %
+    behind them, and the shoulders 3 % below to 7 % above the thorax. The thorax is the hub of
+    the shoulder girdle and the neck: each collar bone and the lower neck turn on a ball there
+    (no keypoint of their own), so the shoulders and the neck move against the chest and each
+    other while staying at fixed distances from the thorax."""
     H = rng.uniform(*size)
 
     def part(fraction: float) -> float:
@@ -168,8 +176,9 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
 
     thigh, shank, ankle_h = part(0.245), part(0.246), part(0.039)
     toe, heel = part(0.11), part(0.035)
-    hip_w, hip_drop = part(0.05), part(0.02)
-    torso, shoulder_w, shoulder_drop = part(0.28), part(0.12), part(0.025)
+    hip_w = part(0.05)
+    hip_drop, hip_fwd = rng.uniform(0.0, 0.075) * H, rng.uniform(0.0, 0.035) * H
+    torso, shoulder_w, shoulder_rise = part(0.28), part(0.12), rng.uniform(-0.03, 0.07) * H
     neck, head = part(0.06), part(0.1)
     upper, fore = part(0.186), part(0.146)
     spine_at = rng.uniform(0.35, 0.5)  # of the torso, pelvis to spine joint
@@ -178,8 +187,8 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
     segs = [Segment("pelvis", None, (0.0, 0.0, 0.0), "free", "root", "trunk", site="pelvis")]
     for side, y in SIDES:
         segs.append(
-            Segment(f"thigh_{side}", "pelvis", (0.0, y * hip_w, -hip_drop), "ball", "leg", "leg",
-                    limb=side, site=f"hip_{side}")
+            Segment(f"thigh_{side}", "pelvis", (hip_fwd, y * hip_w, -hip_drop), "ball", "leg",
+                    "leg", limb=side, site=f"hip_{side}")
         )  # fmt: skip
         shin = Segment(f"shin_{side}", f"thigh_{side}", (0.0, 0.0, -thigh), "hinge", "leg",
                        "leg", limb=side, level=1, site=f"knee_{side}")  # fmt: skip
@@ -204,12 +213,15 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
         segs.append(Segment("chest", "abdomen", (lordosis, 0.0, (1 - spine_at) * torso), "ball",
                             "trunk", "trunk", site="thorax", level=1))  # fmt: skip
         top = 0.0
-    segs.append(Segment("head", "chest", (0.0, 0.0, top + neck), "ball", "neck", "head",
+    segs.append(Segment("lower_neck", "chest", (0.0, 0.0, top), "ball", "neck", "head"))
+    segs.append(Segment("head", "lower_neck", (0.0, 0.0, neck), "ball", "neck", "head", level=1,
                         site="neck", ends={"head": (0.15 * head, 0.0, head)}))  # fmt: skip
     for side, y in SIDES:
+        segs.append(Segment(f"collar_{side}", "chest", (0.0, 0.0, top), "ball", "collar", "arm",
+                            limb=side))  # fmt: skip
         segs.append(
-            Segment(f"upper_{side}", "chest", (0.0, y * shoulder_w, top - shoulder_drop), "ball",
-                    "arm", "arm", limb=side, site=f"shoulder_{side}")
+            Segment(f"upper_{side}", f"collar_{side}", (0.0, y * shoulder_w, shoulder_rise),
+                    "ball", "arm", "arm", limb=side, site=f"shoulder_{side}")
         )  # fmt: skip
         segs.append(
             Segment(f"fore_{side}", f"upper_{side}", (0.0, 0.0, -upper), "hinge", "arm", "arm",

@@ -279,6 +279,13 @@ def draw_motion(
                 amp * _wave(rng, t, (0.05, 0.15)),
                 amp * _wave(rng, t, (0.2, 0.6)),
             )
+        elif s.role == "collar":  # the shoulder girdle lifts and comes forward with the arm
+            ph = main + 2 * math.pi * phases[("arm", s.limb)]
+            q = ball(
+                scale * u(0.0, 0.05) * np.sin(ph + u(-0.5, 0.5)),
+                side * (u(-0.05, 0.1) + scale * _wave(rng, t, (0.05, 0.12))),
+                scale * (u(0.04, 0.1) * np.sin(ph + u(-0.5, 0.5)) + _wave(rng, t, (0.0, 0.05))),
+            )
         elif s.role == "tail":
             wag_hz, wag_amp, wag_phi = tail
             lag = s.level * u(0.4, 0.9)

@@ -74,7 +74,8 @@ def test_a_persons_model_has_a_free_root_balls_and_hinges():
     m = body_spec(plan).compile()
     kinds = [int(t) for t in m.jnt_type]
     assert kinds.count(mujoco.mjtJoint.mjJNT_FREE) == 1 and kinds[0] == mujoco.mjtJoint.mjJNT_FREE
-    assert kinds.count(mujoco.mjtJoint.mjJNT_BALL) == 6  # hips, waist, neck, shoulders
+    # hips, waist, lower neck, neck, collar bones, shoulders
+    assert kinds.count(mujoco.mjtJoint.mjJNT_BALL) == 9
     assert kinds.count(mujoco.mjtJoint.mjJNT_HINGE) == 6  # knees, ankles, elbows
     hinge = {
         mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
@@ -132,6 +133,31 @@ def test_links_are_rigid_and_every_joint_moves(family, sub):
             assert np.ptp(q[:, adr]) >= ST.min_joint_range
             moved += 1
     assert moved == len(run.plan.segments) - 1  # every segment but the free root
+
+
+@pytest.mark.parametrize("sub", ["spine", "toes"])
+def test_a_persons_shoulders_and_neck_turn_about_the_thorax(sub):
+    run, _ = accepted_run("human", sub, 5, ST)
+    kp, index = run.keypoints, {name: i for i, name in enumerate(run.plan.keypoints)}
+
+    def spread(a: str, b: str) -> float:
+        d = np.linalg.norm(kp[:, index[a]] - kp[:, index[b]], axis=-1)
+        return float(np.ptp(d) / d.mean())
+
+    # the collar bones and the lower neck turn on balls at the thorax: fixed distances from it,
+    # while the shoulders move against the neck and against each other
+    assert spread("thorax", "shoulder_l") < 1e-6 and spread("thorax", "neck") < 1e-6
+    assert spread("neck", "shoulder_l") > 0.01 and spread("shoulder_l", "shoulder_r") > 0.005
+
+
+def test_skeletons_place_the_pelvis_and_the_shoulders_differently():
+    plans = [
+        draw_plan("human", "toes", np.random.default_rng(s), (1.7, 1.7), 0.0) for s in range(12)
+    ]
+    drop = [-p.segment("thigh_l").pos[2] / 1.7 for p in plans]
+    rise = [p.segment("upper_l").pos[2] / 1.7 for p in plans]
+    assert min(drop) < 0.02 and max(drop) > 0.05  # from between the hips to well above them
+    assert min(rise) < 0.0 < max(rise)  # shoulders below the thorax, and above it
 
 
 @pytest.mark.parametrize("family,sub", [("human", "toes"), ("quadruped", "tail"),
