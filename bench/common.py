@@ -22,6 +22,7 @@ import numpy as np
 from scipy.sparse.csgraph import shortest_path
 
 from arms.schema import SchemaError, read_episodes
+from structure_learning.data.episodes import ALL
 from structure_learning.inference.readers import InputError
 from structure_learning.metrics import precision_recall_f1
 
@@ -231,10 +232,12 @@ def all_test_parts(path, n: int | None = None) -> dict[str, list[Scene]]:
 
 
 def read_test_part(path, split: str = "unseen", n: int | None = None) -> list[Scene]:
-    """The first `n` (default: all) test episodes of `split` of the file `path`; raises one of
-    INPUT_ERRORS for a missing file, a file that is not a dataset or a split it lacks."""
+    """The first `n` (default: all) test episodes of `split` of the file `path` (split `all`:
+    every episode, for a file generated to be held out); raises one of INPUT_ERRORS for a
+    missing file, a file that is not a dataset or a split it lacks."""
     ep = read_episodes(path)
-    return [_scene(ep, int(e)) for e in ep.split(split, "test")[:n]]
+    test = range(len(ep)) if split == ALL else ep.split(split, "test")
+    return [_scene(ep, int(e)) for e in test[:n]]
 
 
 def _scene(ep, e: int) -> Scene:

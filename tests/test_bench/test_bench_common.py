@@ -53,6 +53,8 @@ def test_test_parts_drop_padding_and_noise_is_seeded_per_episode(tmp_path):
     assert (s.links >= 0).all() and (s.links < k).all()
     assert [s.episode for s in common.read_test_part(path, "unseen", n=1)] == every[:1]
     assert set(common.all_test_parts(path)) == {"seen", "unseen", "tiny"}
+    held_out = [s.episode for s in common.read_test_part(path, "all")]
+    assert held_out == list(range(len(held_out))) and len(held_out) > len(every)
     assert common.noisy(s, 0.0) is s.keypoints
     a, b = common.noisy(s, 0.01, seed=3), common.noisy(s, 0.01, seed=3)
     assert np.array_equal(a, b) and not np.array_equal(a, s.keypoints)
