@@ -177,9 +177,10 @@ def _check_content(content, path: Path) -> PackagedModel:
 #: repository's recipe gave them (`make default-model`): sha256 of the shipped file -> {name in
 #: its record: name of the recipe}. The joined relational.pt of 2026-12-18: its planar run read
 #: default_mix.h5 as mix_D.h5, its projected run default_mix_projected.h5 as mix_E.h5; the
-#: file shipped since 2026-12-24 keeps those planar weights (and their record) beside
-#: projected weights whose run read default_mix_projected.h5 as default_mix_projected2.h5, with
-#: and then without (the second entry) its spatial weights.
+#: files of 2026-12-24 keep those planar weights (and their record): the second and third
+#: entries beside projected weights whose run read default_mix_projected.h5 as
+#: default_mix_projected2.h5 (the third with spatial weights too), the shipped one (the last
+#: entry) beside projected and spatial weights whose runs read the recipe's own names.
 RECORDED_NAMES = {
     "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
         "mix_D.h5": "default_mix.h5",
@@ -192,6 +193,9 @@ RECORDED_NAMES = {
     "6d223eb1ce0fa95a9cd4e8f51c03cbb20238d9afcbb1fa3aef53cd8726448b8e": {
         "mix_D.h5": "default_mix.h5",
         "default_mix_projected2.h5": "default_mix_projected.h5",
+    },
+    "c92900db2a37da73fdecd39bdb6af62066d74d39f5ae80c54883223d8f169510": {
+        "mix_D.h5": "default_mix.h5",
     },
 }
 
