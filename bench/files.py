@@ -3,14 +3,15 @@
     python -m bench.files FILE.h5[:SPLIT] ... [--noise 0 0.01 0.03] [--episodes 250]
                           [--checkpoint FILE.pt] [--lift] [--seed 0] [--threads 1]
 
-For each file (default: data/fixed.h5; split `unseen` unless `:SPLIT` is given; `:all` for every
-episode of a file generated to be held out) the first --episodes test episodes go through the predictor (default: the shipped model), as
-`structure-learning predict` runs them (planar, camera-image or 3-D keypoints alike), with
-Gaussian noise of sigma = a fraction of each episode's mean link length added to every
-coordinate (seeded per episode). `--lift` gives planar files' scenes as a 3-D tracker would:
-x-y-z keypoints in the plane of motion, turned by a random rotation per episode (the noise is
-then 3-D). Prints pooled F1, false and missed links, and CPU ms per scene
-for every (file, noise), then the figure `f1_min=`, the lowest F1 of the table.
+For each file (default: data/fixed.h5; split `unseen` unless `:SPLIT` is given; `:all` for
+every episode of a file generated to be held out) the first --episodes test episodes go
+through the predictor (default: the shipped model), as `structure-learning predict` runs them
+(planar, camera-image or 3-D keypoints alike), with Gaussian noise of sigma = a fraction of
+each episode's mean link length added to every coordinate (seeded per episode). `--lift` gives
+planar files' scenes as a 3-D tracker would: x-y-z keypoints in the plane of motion, turned by
+a random rotation per episode (the noise is then 3-D). Prints pooled F1, false and missed
+links, and CPU ms per scene for every (file, noise), then the figure `f1_min=`, the lowest F1
+of the table.
 """
 
 from __future__ import annotations
