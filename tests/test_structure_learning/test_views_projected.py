@@ -237,7 +237,7 @@ def test_join_refuses_files_it_cannot_join(tmp_path, tiny_packaged, capsys):
 
 def test_the_default_model_reads_3d_chains_through_one_camera():
     """The shipped file holds projected weights, and they get at most one pair of these six
-    chains wrong (the shipped ones miss a link of seed 2 at p 0.28; the planar weights alone
+    chains wrong (the shipped ones miss a link of seed 2; the planar weights alone
     get one pair of seed 4 wrong, the projected weights trained without sliding spatial arms
     missed four links)."""
     from structure_learning import infer_structure
