@@ -7,7 +7,9 @@ at the segments' origins, keypoint sites at the joints and at fixed points of en
 (toes, head, wrists, paws). Every keypoint is linked to its parent keypoint only: two sites on
 one rigid body that are not parent and child (the two hips on the pelvis) are not linked, as in
 a pose tracker's skeleton. A link joins two points fixed in one segment's frame, so its length
-never changes; the distance across a joint does.
+never changes, except the trunk's pelvis-thorax link of a body whose spine keeps no keypoint
+(as most trackers): it spans a ball of the back, and its length changes as the back bends
+(`bending_links`); the distance across a keypoint's joint changes.
 
 `draw_plan(family, substructure, rng, size, jitter)` draws the sizes (and, for `tree`, the
 shape); `body_spec(plan)` is its MjSpec. The motion is `arms.body_motion`, the episodes
@@ -45,7 +47,6 @@ class Segment:
     limb, level: the limb it belongs to (its gait phase) and the joints from the limb's root
     (0 hip or shoulder, 1 knee or elbow, ...). axis: a hinge's axis; a positive angle flexes.
     site: the keypoint at its joint (None: none kept); ends: keypoints fixed on it (toe, head);
-    anchor: the keypoint its children link to (default: its joint's, else its parent's);
     contacts: points that touch the ground (sites, not keypoints), e.g. a heel.
     """
 
@@ -60,7 +61,6 @@ class Segment:
     axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
     site: str | None = None
     ends: dict[str, tuple[float, float, float]] = field(default_factory=dict)
-    anchor: str | None = None
     contacts: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
 
@@ -86,6 +86,28 @@ class BodyPlan:
     def segment(self, name: str) -> Segment:
         return next(s for s in self.segments if s.name == name)
 
+    def bending_links(self) -> list[int]:
+        """Indices into `edges` of the links whose length changes: a joint that keeps no
+        keypoint lies between their ends, away from the parent end (a back's ball)."""
+        holder = {}  # keypoint -> (its segment, whether it is that segment's joint site)
+        for s in self.segments:
+            if s.site:
+                holder[s.site] = (s, True)
+            for name in s.ends:
+                holder[name] = (s, False)
+        out = []
+        for n, (i, j) in enumerate(self.edges):
+            top, at_joint = holder[self.keypoints[i]]
+            seg, own = holder[self.keypoints[j]]
+            x = self.segment(seg.parent) if own else seg  # the first joint below the child
+            while x is not top:
+                if x.joint != "free" and not (x.parent == top.name and at_joint and
+                                              not any(x.pos)):  # fmt: skip
+                    out.append(n)
+                    break
+                x = self.segment(x.parent)
+        return out
+
     def adjacency(self) -> np.ndarray:
         k = len(self.keypoints)
         a = np.zeros((k, k), dtype=np.uint8)
@@ -101,7 +123,6 @@ def _graph(segments: list[Segment]) -> tuple[list[str], list[tuple[int, int]], l
     types: list[int] = []
     index: dict[str, int] = {}
     base: dict[str, str | None] = {}  # the keypoint at (or standing for) each segment's joint
-    anchor: dict[str, str | None] = {}
 
     def add(name: str, parent: str | None, kind: str) -> None:
         index[name] = len(keypoints)
@@ -111,13 +132,12 @@ def _graph(segments: list[Segment]) -> tuple[list[str], list[tuple[int, int]], l
             types.append(BODY_LINK_TYPES.index(kind))
 
     for s in segments:
-        up = anchor[s.parent] if s.parent is not None else None
+        up = base[s.parent] if s.parent is not None else None
         if s.site:
             add(s.site, up, s.kind)
         base[s.name] = s.site or up
         for name in s.ends:
             add(name, base[s.name], s.kind)
-        anchor[s.name] = s.anchor or base[s.name]
     return keypoints, edges, types
 
 
@@ -159,8 +179,9 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
     (Winter's anthropometric table), each times 1 +- `jitter`, the same on both sides.
 
     spine: 17 keypoints (pelvis, spine, thorax, neck, head; hips, knees, ankles; shoulders,
-    elbows, wrists), balls at the spine and thorax; toes: 18 (no spine joint: the waist ball
-    sits at the pelvis; ankles are hinges and the toes keypoints).
+    elbows, wrists), balls at the spine and thorax; toes: 18 (no spine keypoint: the lumbar ball
+    keeps none, so the pelvis-thorax link bends with it; ankles are hinges and the toes
+    keypoints).
 
     Skeletons put their trunk keypoints differently (a pose tracker's pelvis between the hip
     joints, a motion-capture root above and behind them; a thorax at the shoulders' height or
@@ -203,16 +224,13 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
         else:  # the ankle ends the shin; the sole below it touches the ground
             shin.ends = {f"ankle_{side}": (0.0, 0.0, -shank)}
             shin.contacts = {f"sole_{side}": (0.0, 0.0, -shank - ankle_h)}
-    if sub == "toes":  # the waist ball at the pelvis; the thorax is the chest's top
-        segs.append(Segment("chest", "pelvis", (0.0, 0.0, 0.0), "ball", "trunk", "trunk",
-                            ends={"thorax": (0.0, 0.0, torso)}, anchor="thorax"))  # fmt: skip
-        top = torso
-    else:
-        segs.append(Segment("abdomen", "pelvis", (-lordosis, 0.0, spine_at * torso), "ball",
-                            "trunk", "trunk", site="spine"))  # fmt: skip
-        segs.append(Segment("chest", "abdomen", (lordosis, 0.0, (1 - spine_at) * torso), "ball",
-                            "trunk", "trunk", site="thorax", level=1))  # fmt: skip
-        top = 0.0
+    # the spine bends at a lumbar ball; `toes` keeps no keypoint there, as most trackers
+    # do not, so its pelvis-thorax link spans that joint and its length changes as it bends
+    segs.append(Segment("abdomen", "pelvis", (-lordosis, 0.0, spine_at * torso), "ball",
+                        "trunk", "trunk", site=None if sub == "toes" else "spine"))  # fmt: skip
+    segs.append(Segment("chest", "abdomen", (lordosis, 0.0, (1 - spine_at) * torso), "ball",
+                        "trunk", "trunk", site="thorax", level=1))  # fmt: skip
+    top = 0.0
     segs.append(Segment("lower_neck", "chest", (0.0, 0.0, top), "ball", "neck", "head"))
     segs.append(Segment("head", "lower_neck", (0.0, 0.0, neck), "ball", "neck", "head", level=1,
                         site="neck", ends={"head": (0.15 * head, 0.0, head)}))  # fmt: skip
@@ -238,7 +256,8 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
 
 def _quadruped(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
     """A four-legged animal of shoulder height uniform in `size` (m), cat to horse: pelvis,
-    thorax (the spine's ball, at the withers), neck and head; each leg hip/shoulder (ball),
+    thorax (at the withers; the back bends at a ball between them that keeps no keypoint), neck
+    and head; each leg hip/shoulder (ball),
     knee/elbow, ankle/wrist (hinges) and paw, bent in a zig-zag at rest; `tail`: a tail of two
     ball-jointed segments (3 keypoints more). Lengths are fractions of the height, each times
     1 +- `jitter`; the front legs hang so that all four paws stand on one level."""
@@ -278,8 +297,12 @@ def _quadruped(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyP
             segs[-1].ends = {f"{names[end][3]}_{side}": at}
 
     leg("h", "pelvis", (0.0, half_w, -hip_drop), hind)
-    segs.append(Segment("chest", "pelvis", (trunk, 0.0, 0.0), "ball", "trunk", "trunk",
-                        site="thorax"))  # fmt: skip
+    # the back bends at a ball between the pelvis and the withers (no keypoint of its own), so
+    # the pelvis-thorax link's length changes as it bends
+    back = rng.uniform(0.4, 0.6) * trunk
+    segs.append(Segment("back", "pelvis", (back, 0.0, 0.0), "ball", "trunk", "trunk"))
+    segs.append(Segment("chest", "back", (trunk - back, 0.0, 0.0), "ball", "trunk", "trunk",
+                        level=1, site="thorax"))  # fmt: skip
     leg("f", "chest", (0.04 * trunk, half_w, -shoulder_drop), front)
     segs.append(
         Segment("head", "chest", (0.1 * trunk, 0.0, 0.05 * Hs), "ball", "neck", "head",

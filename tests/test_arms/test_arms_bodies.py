@@ -31,6 +31,8 @@ from arms.schema import read_episodes
 BODIES = ["dataset=bodies", "T=100", "episodes_per_structure=3"]
 SUBS = [(f, s) for f, fam in BODY_FAMILIES.items() for s in fam.substructures]
 ST = BodySettings()
+#: the bodies whose pelvis-thorax link spans a joint that keeps no keypoint
+BENDING_BACKS = {("human", "toes"), ("quadruped", "tailless"), ("quadruped", "tail")}
 
 HUMAN_LINKS = {
     "toes": {("pelvis", "thorax"), ("thorax", "neck"), ("neck", "head")}
@@ -74,8 +76,8 @@ def test_a_persons_model_has_a_free_root_balls_and_hinges():
     m = body_spec(plan).compile()
     kinds = [int(t) for t in m.jnt_type]
     assert kinds.count(mujoco.mjtJoint.mjJNT_FREE) == 1 and kinds[0] == mujoco.mjtJoint.mjJNT_FREE
-    # hips, waist, lower neck, neck, collar bones, shoulders
-    assert kinds.count(mujoco.mjtJoint.mjJNT_BALL) == 9
+    # hips, lumbar spine, chest, lower neck, neck, collar bones, shoulders
+    assert kinds.count(mujoco.mjtJoint.mjJNT_BALL) == 10
     assert kinds.count(mujoco.mjtJoint.mjJNT_HINGE) == 6  # knees, ankles, elbows
     hinge = {
         mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
@@ -110,7 +112,14 @@ def test_links_are_rigid_and_every_joint_moves(family, sub):
     kp = run.keypoints
     e = np.asarray(run.plan.edges)
     length = np.linalg.norm(kp[:, e[:, 0]] - kp[:, e[:, 1]], axis=-1)
-    assert np.ptp(length, axis=0).max() < 1e-6
+    bends = np.zeros(len(e), bool)
+    bends[run.plan.bending_links()] = True
+    assert np.ptp(length[:, ~bends], axis=0).max() < 1e-6
+    # a link across a joint that keeps no keypoint (a back's ball) bends with it, a little
+    change = np.ptp(length[:, bends], axis=0) / length[:, bends].mean(axis=0)
+    assert ((change > 1e-3) & (change < 0.2)).all()
+    names = [tuple(run.plan.keypoints[i] for i in e[n]) for n in np.nonzero(bends)[0]]
+    assert names == ([("pelvis", "thorax")] if (family, sub) in BENDING_BACKS else [])
     # the distance across each joint keypoint (its parent to its children) changes: by at
     # least 0.1 mm (a trunk's joints turn little; most by centimetres)
     g = nx.Graph(run.plan.edges)
@@ -247,7 +256,9 @@ def test_a_bodies_file_reads_back(bodies_file):
         assert nx.is_tree(nx.from_numpy_array(a))
         links = ep["links"][i][: n[i] - 1]
         assert (links >= 0).all() and (ep["links"][i][n[i] - 1 :] == -1).all()
-        assert np.ptp(ep["link_length"][i][:, : n[i] - 1], axis=0).max() < 1e-6
+        rigid = np.ptp(ep["link_length"][i][:, : n[i] - 1], axis=0) < 1e-6
+        bending = (ep["structure"][i], ep["substructure"][i]) in BENDING_BACKS
+        assert (~rigid).sum() == int(bending)  # only the back's pelvis-thorax link bends
         assert np.isnan(ep["keypoints"][i][:, n[i] :]).all()
         assert np.isfinite(ep["keypoints"][i][:, : n[i]]).all()
         assert (ep["object_id"][i][: n[i]] == 0).all()
