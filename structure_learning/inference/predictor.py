@@ -259,6 +259,8 @@ class TrainedPredictor(Predictor):
         return np.stack([x[s : s + n] for s in starts])
 
     def probabilities(self, episodes: list[np.ndarray]) -> list[np.ndarray]:
+        from structure_learning.models import rigidity
+
         if self.max_keypoints is not None:
             for e in episodes:
                 if e.shape[1] > self.max_keypoints:
@@ -289,6 +291,8 @@ class TrainedPredictor(Predictor):
                 p = probs[owner == n, :k, :k].mean(axis=0)
                 p = 0.5 * (p + p.T)
                 np.fill_diagonal(p, 0.0)
+                if self.geometry_only:  # a distance a hinge sets is no link of its own
+                    p = rigidity.hinge_chords(p, episodes[n])
                 out[n] = p
         return out
 

@@ -239,6 +239,73 @@ def _pair_statistics(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return cv, excess
 
 
+#: `hinge_chords`: a side of a triangle counts as rigid below NOISE_RIGID (or a cv of
+#: CHORD_CV), and the third side as swinging across the hinge above CHORD_EXCESS times what its
+#: keypoints' noise gives (and a cv above CHORD_CV, what any tracker resolves)
+CHORD_EXCESS = 30.0
+CHORD_CV = 1e-3
+
+
+def _pair_excess(x: np.ndarray, i: np.ndarray, j: np.ndarray, jitter: np.ndarray):
+    """[T, K, D], pairs (i, j) [P], jitter [K] -> (cv [P], noise excess [P]) over the frames
+    where both ends are seen."""
+    d = np.linalg.norm(x[:, i] - x[:, j], axis=-1)  # [T, P]
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean, var = np.nanmean(d, axis=0), np.nanvar(d, axis=0)
+        cv = np.sqrt(var) / mean
+        floor = np.nan_to_num(jitter[i] + jitter[j], nan=0.0)
+        excess = np.where(floor > 0, var / np.where(floor > 0, floor, 1.0), np.inf)
+    return np.nan_to_num(cv, nan=np.inf), np.where(var > 0, excess, 0.0)
+
+
+def hinge_chords(probs: np.ndarray, keypoints: np.ndarray, claim: float = 0.5) -> np.ndarray:
+    """A pair whose distance a hinge sets is no link of its own: where (i, j) and (j, k) are
+    links (p >= `claim`), both rigid within their noise, and (i, k) is not rigid (its distance
+    swings as the hinge at j turns), the probability of (i, k) becomes p_ik (1 - p_ij p_jk), the
+    chance that (i, k) is a link because one of the other two is not. A mechanism closes no
+    triangle of two rigid links with a third that changes length (it would lock the hinge),
+    unless the third is driven: a slide across a hinge (a hydraulic cylinder between the
+    hinge's two links) reads as no link. Triangles of three rigid or of two changing sides keep
+    their probabilities.
+
+    probs [K, K] symmetric, keypoints [T, K, D] (NaN where missing) -> a copy of probs. Only
+    pairs with p >= 0.1 are looked at, so the cost is that of the claimed links (any K)."""
+    p = np.array(probs, dtype=np.float64, copy=True)
+    k = p.shape[0]
+    if k < 3:
+        return p
+    x = np.asarray(keypoints, dtype=np.float64)
+    claimed = p >= claim
+    np.fill_diagonal(claimed, False)
+    iu, ju = np.nonzero(np.triu(p >= 0.1, 1))
+    if not len(iu) or not claimed.any():
+        return p
+    links = [np.flatnonzero(row) for row in claimed]
+    jitter = jitter_variance(x)
+    cache: dict[tuple[int, int], bool] = {}
+
+    def rigid(a: int, b: int) -> bool:
+        key = (min(a, b), max(a, b))
+        if key not in cache:
+            cv, ex = _pair_excess(x, np.array([key[0]]), np.array([key[1]]), jitter)
+            cache[key] = bool(ex[0] < NOISE_RIGID or cv[0] < CHORD_CV)
+        return cache[key]
+
+    for a, b in zip(iu, ju):
+        common = np.intersect1d(links[a], links[b], assume_unique=True)
+        if not len(common):
+            continue
+        cv, ex = _pair_excess(x, np.array([a]), np.array([b]), jitter)
+        if not (ex[0] > CHORD_EXCESS and cv[0] > CHORD_CV):
+            continue
+        hinge = [c for c in common if rigid(a, c) and rigid(c, b)]
+        if hinge:
+            both = max(p[a, c] * p[c, b] for c in hinge)
+            p[a, b] = p[b, a] = p[a, b] * (1.0 - both)
+    return p
+
+
 def cv_to_probability(cv: np.ndarray, threshold: float = DEFAULT_CV_THRESHOLD) -> np.ndarray:
     """Map cv to a link probability: 1 at cv = 0, 0.5 at the threshold, -> 0 beyond it."""
     cv = np.asarray(cv, dtype=np.float64)

@@ -177,3 +177,39 @@ def test_two_still_keypoints_show_no_link_even_under_noise():
     cv = rigidity.distance_cv(x)
     assert np.isinf(cv[0, 1]) and rigidity.rigidity_probs(x)[0, 1] == 0
     assert np.isfinite(cv[0, 2])  # a still keypoint and a moving one: measured as any pair
+
+
+def _triangle_probs(p: float = 0.99) -> np.ndarray:
+    probs = np.full((3, 3), p)
+    np.fill_diagonal(probs, 0.0)
+    return probs
+
+
+def test_a_distance_a_hinge_sets_is_no_link_of_its_own():
+    x = chain(2, t=150, seed=3)  # two rigid links; the distance 0-2 swings with the hinge at 1
+    out = rigidity.hinge_chords(_triangle_probs(), x)
+    assert out[0, 2] == out[2, 0] < 0.02
+    assert out[0, 1] == out[1, 2] == 0.99
+    noisy = x + np.random.default_rng(0).normal(0, 0.002, x.shape)
+    assert rigidity.hinge_chords(_triangle_probs(), noisy)[0, 2] < 0.02
+    # a pair below the claim is left alone, and so is a triangle without a claimed side
+    low = _triangle_probs()
+    low[0, 1] = low[1, 0] = 0.3
+    np.testing.assert_array_equal(rigidity.hinge_chords(low, x), low)
+
+
+def test_rigid_triangles_and_triangles_of_two_changing_sides_keep_their_probabilities():
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 1, 150)[:, None]
+    c, s = np.cos(3 * np.sin(2 * np.pi * t)), np.sin(3 * np.sin(2 * np.pi * t))  # [T, 1]
+    shape = np.array([[0.0, 0.0], [1.0, 0.0], [0.3, 0.8]])  # a rigid triangle that turns
+    rigid = np.stack([c * shape[:, 0] - s * shape[:, 1], s * shape[:, 0] + c * shape[:, 1]], -1)
+    rigid = rigid + t[..., None] + rng.normal(0, 0.003, rigid.shape)
+    np.testing.assert_array_equal(
+        rigidity.hinge_chords(_triangle_probs(), rigid), _triangle_probs()
+    )
+    slide = chain(2, t=150, seed=3)
+    slide[:, 2] = slide[:, 1] + (slide[:, 2] - slide[:, 1]) * (1 + 0.3 * np.sin(5 * t))
+    np.testing.assert_array_equal(
+        rigidity.hinge_chords(_triangle_probs(), slide), _triangle_probs()
+    )
