@@ -52,9 +52,9 @@ default-model: install ## retrain the shipped relational.pt (about two hours on 
 	@# of a second law, hinges driven by one sine each, the stiff chains); for 2-D scenes with
 	@# no rigid part (3-D motion through one camera), the same six files with fixed and sliding
 	@# spatial arms and walking bodies through tilted cameras and 2-D scenes of independent
-	@# movers; and for 3-D scenes with no rigid part (independent movers; 3-D scenes with one
-	@# read the first weights), the six files as 3-D keypoints (z = 0) with fixed and sliding
-	@# spatial arms, walking bodies and independent movers in 3-D
+	@# movers; and for 3-D scenes (but a planar mechanism's, which the first weights read), the
+	@# six files as 3-D keypoints (z = 0) with fixed and sliding spatial arms, walking bodies and
+	@# independent movers in 3-D
 	$(PY) -m arms dataset=fixed workers=0 overwrite=true
 	@# sliding links at the periods of 1-2 per episode too, beside make dataset's 4-8
 	$(PY) -m arms dataset=dynamic slide_cycles=[1,2] out=data/dynamic_slow.h5 workers=0 overwrite=true

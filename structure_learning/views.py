@@ -538,3 +538,25 @@ def planar_excess(y: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     at = (PLANAR_SHARE * (counted - 1).clamp(min=0)).floor().long()
     low = per.sort(-1).values.gather(1, at[:, None])[:, 0]
     return torch.where(counted > 0, low, out)
+
+
+#: a 3-D scene is a planar mechanism seen in 3-D where its keypoints lie in one plane: the
+#: spread of every seen position off its best plane is below FLAT_BELOW times its spread along
+#: the plane's shorter axis (`out_of_plane`). Planar arms at 3 % noise of a link give up to
+#: 0.045; spatial arms, bodies and real people 0.25 and more
+FLAT_BELOW = 0.1
+
+
+def out_of_plane(keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """keypoints [B, K, T, 3] (NaN where missing), mask [B, K] -> [B]: the third singular value
+    of each scene's centred positions (every keypoint of every frame) over its second; 0 for a
+    planar scene, up to 1 for one that fills space (0 where fewer than three points are seen)."""
+    out = torch.zeros(keypoints.shape[0], dtype=torch.float64, device=keypoints.device)
+    for n in range(keypoints.shape[0]):
+        x = keypoints[n][mask[n]].reshape(-1, keypoints.shape[-1]).double()
+        x = x[torch.isfinite(x).all(-1)]
+        if len(x) < 3:
+            continue
+        s = torch.linalg.svdvals(x - x.mean(0))
+        out[n] = s[2] / s[1] if s[1] > 0 else 0.0
+    return out

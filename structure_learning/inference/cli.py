@@ -130,13 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="join relational model files: planar scenes, projected 3-D, and 3-D input",
         description="Write one relational model file that reads 2-D scenes with a rigid part "
         "(a planar mechanism under any view) with PLANAR's weights and the others (3-D motion "
-        "through one camera) with PROJECTED's; 3-D scenes with a rigid part go to PLANAR's, "
-        "those with none (independent movers) to SPATIAL's when given, else to PLANAR's.",
+        "through one camera) with PROJECTED's; 3-D scenes go to SPATIAL's when given, but a "
+        "planar mechanism's (in one plane, with a rigid part), which go to PLANAR's; without "
+        "SPATIAL.pt, PLANAR's read every 3-D scene.",
     )
     j.add_argument("planar", metavar="PLANAR.pt")
     j.add_argument("projected", metavar="PROJECTED.pt")
     j.add_argument(
-        "--spatial", metavar="SPATIAL.pt", help="weights for 3-D scenes with no rigid part"
+        "--spatial", metavar="SPATIAL.pt", help="weights for 3-D scenes (not planar mechanisms)"
     )
     j.add_argument("--out", metavar="FILE.pt", required=True)
     return parser

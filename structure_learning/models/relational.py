@@ -33,7 +33,13 @@ from torch import nn
 
 from structure_learning.models.candidates import candidate_pairs
 from structure_learning.pairs import ordered_pair_mask
-from structure_learning.views import PROJECTED_FROM, planar_excess, rectify_plane
+from structure_learning.views import (
+    FLAT_BELOW,
+    PROJECTED_FROM,
+    out_of_plane,
+    planar_excess,
+    rectify_plane,
+)
 
 EPS = 1e-6
 DISTANCE_SCALES = ("pair", "local", "scene")
@@ -91,10 +97,11 @@ class RelationalConfig:
     # weights come from another trained file (`structure-learning join`); training never sets
     # it (needs view "rectify", which finds the scenes' rigid parts)
     projected: bool = False
-    # a third set for the 3-D scenes with no rigid part (`views.planar_excess` above
-    # `views.PROJECTED_FROM`: independent movers, noise), trained on 3-D scenes with independent
-    # movers among them, so it does not read every scene as one object as the first set does;
-    # 3-D scenes with a rigid part keep the first set. Joined like `projected`, never trained
+    # a third set for 3-D scenes, trained on spatial arms, bodies and independent movers in
+    # 3-D, so it does not read every scene as one object as the first set does; only a planar
+    # mechanism seen in 3-D (its keypoints in one plane, `views.out_of_plane` below
+    # `views.FLAT_BELOW`, with a rigid part by the cue of `projected`) keeps the first set.
+    # Joined like `projected`, never trained
     spatial: bool = False
 
     def __post_init__(self) -> None:
@@ -638,7 +645,8 @@ class Relational(nn.Module):
                 "(structure-learning join), not trained"
             )
         if self.spatial is not None and keypoints.shape[-1] == 3:
-            return self._gated_forward(keypoints, mask, self.spatial)
+            flat = out_of_plane(keypoints, mask) < FLAT_BELOW
+            return self._gated_forward(keypoints, mask, self.spatial, flat)
         if self.config.view == "rectify" and keypoints.shape[-1] == 2 and not self.training:
             keypoints = rectify_plane(keypoints, mask)
             if self.projected is not None:
@@ -651,12 +659,15 @@ class Relational(nn.Module):
         return self.dense_forward(keypoints, mask)
 
     def _gated_forward(
-        self, keypoints: torch.Tensor, mask: torch.Tensor, other: Relational
+        self, keypoints: torch.Tensor, mask: torch.Tensor, other: Relational, flat=None
     ) -> torch.Tensor:
         """Scenes with a rigid part through the first weights, the others (`views.planar_excess`
         above `views.PROJECTED_FROM`) through `other`'s: `projected` for rectified 2-D scenes,
-        `spatial` for 3-D ones."""
+        `spatial` for 3-D ones, where the first weights keep only the scenes that are `flat`
+        [B] too (a planar mechanism seen in 3-D)."""
         far = planar_excess(keypoints, mask) > PROJECTED_FROM
+        if flat is not None:
+            far = far | ~flat.to(far.device)
         other.sparse_from, other.candidates = self.sparse_from, self.candidates
         if not far.any():
             return self._plain_forward(keypoints, mask)

@@ -91,6 +91,19 @@ def test_the_jitter_estimate_reads_the_noise_and_not_the_motion():
     assert noisy == pytest.approx(0.01**2, rel=0.15)
 
 
+@pytest.mark.parametrize("sigma", [0.0, 0.03])
+def test_a_planar_mechanism_in_3d_is_flat_and_3d_motion_is_not(sigma):
+    flat = chain(4, t=120, seed=4)
+    flat = np.concatenate([flat, np.zeros_like(flat[..., :1])], -1) @ random_rotation(5).T
+    spatial = chain3d(4, t=120, seed=4)
+    kp, mask = batch(with_noise(flat, sigma, 1), with_noise(spatial, sigma, 2))
+    ratio = views.out_of_plane(kp, mask)
+    assert ratio[0] < 0.5 * views.FLAT_BELOW < 2 * views.FLAT_BELOW < ratio[1]
+    kp[0, 1, :10] = float("nan")  # missing positions are left out
+    mask[1, 0] = False
+    assert views.out_of_plane(kp, mask)[0] < 0.5 * views.FLAT_BELOW
+
+
 def test_too_few_frames_or_missing_ones_count_as_planar_or_are_read_around():
     x = projected_chain()
     assert excess(x[:6]) == -np.inf  # too short to estimate the jitter: planar
@@ -131,7 +144,7 @@ def test_projected_scenes_go_through_the_second_weights_and_planar_ones_do_not()
         assert torch.allclose(joined(kp3, mask), plain(kp3, mask), atol=1e-5)
 
 
-def test_3d_scenes_without_a_rigid_part_go_through_the_spatial_weights_and_no_2d_scene_does():
+def test_3d_scenes_go_through_the_spatial_weights_but_planar_mechanisms_and_no_2d_scene_do():
     from structure_learning.data.synthetic import random_walks_scene
 
     torch.manual_seed(0)
@@ -143,11 +156,14 @@ def test_3d_scenes_without_a_rigid_part_go_through_the_spatial_weights_and_no_2d
         kp, mask = batch(tilted_chain()[:, :5], projected_chain()[:120])
         assert torch.allclose(joined(kp, mask), two(kp, mask), atol=1e-5)
         walks = random_walks_scene(k=5, t=120, dim=3, seed=1)[0]
-        kp3, mask3 = batch(chain3d(4, t=120, seed=2), walks)  # rigid links / none at all
+        flat = chain(4, t=120, seed=2)  # a planar chain, turned in 3-D
+        flat = np.concatenate([flat, np.zeros_like(flat[..., :1])], -1) @ random_rotation(3).T
+        kp3, mask3 = batch(flat, chain3d(4, t=120, seed=2), walks)
         off = ~torch.eye(kp3.shape[1], dtype=torch.bool)
         out, alone = joined(kp3, mask3), two(kp3, mask3)
-        assert torch.allclose(out[0], alone[0], atol=1e-5)  # a rigid part: the first weights
-        assert (out[1][off] > 40).all() and not (alone[1][off] > 40).all()
+        assert torch.allclose(out[0], alone[0], atol=1e-5)  # planar and rigid: the first weights
+        for n in (1, 2):  # a chain moving in 3-D, independent movers: the spatial weights
+            assert (out[n][off] > 40).all() and not (alone[n][off] > 40).all()
     with pytest.raises(RuntimeError, match="join"):
         Relational(tiny_config(spatial=True)).train()(kp3, mask3)
 

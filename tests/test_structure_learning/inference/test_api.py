@@ -178,7 +178,7 @@ def test_the_motion_check_costs_little_next_to_the_model():
 
 @pytest.mark.parametrize("kind", ["iid_noise", "random_walks", "smooth_paths", "single_keypoints"])
 def test_the_default_model_claims_no_link_between_independent_movers_in_3d(kind):
-    """3-D keypoints of which none keeps a rigid partner go through the weights trained with
+    """3-D keypoints that do not lie in one plane go through the weights trained with
     independent movers (`spatial`); the planar weights link such scenes as one object."""
     from structure_learning.data.synthetic import STRUCTURELESS_SCENES
 
@@ -186,3 +186,33 @@ def test_the_default_model_claims_no_link_between_independent_movers_in_3d(kind)
         x, _ = STRUCTURELESS_SCENES[kind](k=6, t=200, dim=3, seed=seed)
         r = infer_structure(x)
         assert r.edges == [], (kind, seed, r.edges)
+
+
+def test_the_default_model_keeps_independent_rigid_bodies_in_3d_apart():
+    """Small rigid bodies that move each on its own in 3-D (not in one plane) go through the
+    spatial weights: each body's links are found and no link joins two bars; a keypoint left
+    alone beside the bodies may get a doubtful link, never a confident one."""
+    from structure_learning.data.synthetic import rigid_bars_scene, rigid_bodies_scene
+
+    for seed in range(3):
+        x, a = rigid_bars_scene(k=6, t=200, dim=3, seed=seed)
+        np.testing.assert_array_equal(infer_structure(x).adjacency, a, err_msg=f"seed {seed}")
+        x, a = rigid_bodies_scene(k=6, t=200, dim=3, seed=seed)
+        p = infer_structure(x).probabilities
+        assert (p[a > 0] >= 0.9).all() and (p[a == 0] < 0.9).all(), seed
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_default_model_takes_no_pair_across_a_swinging_joint_for_a_link(seed):
+    """Chains whose joints each swing by one sine, through straight: the distance across such a
+    joint changes as a sliding link's would, but two rigid links and a hinge set it."""
+    from structure_learning.data.synthetic import (
+        crowded_scene,
+        side_by_side_adjacency,
+        side_by_side_chains,
+    )
+
+    x = side_by_side_chains(10, 200, seed=seed)  # one 10-link chain
+    np.testing.assert_array_equal(infer_structure(x).adjacency, side_by_side_adjacency(10))
+    x, a = crowded_scene(20, 200, seed=seed)  # two of them side by side
+    np.testing.assert_array_equal(infer_structure(x).adjacency, a)
