@@ -179,8 +179,8 @@ def _check_content(content, path: Path) -> PackagedModel:
 #: default_mix.h5 as mix_D.h5, its projected run default_mix_projected.h5 as mix_E.h5; the
 #: files of 2026-12-24 keep those planar weights (and their record): the second and third
 #: entries beside projected weights whose run read default_mix_projected.h5 as
-#: default_mix_projected2.h5 (the third with spatial weights too), the shipped one (the last
-#: entry) beside projected and spatial weights whose runs read the recipe's own names.
+#: default_mix_projected2.h5 (the third with spatial weights too), the last two beside
+#: projected and spatial weights whose runs read the recipe's own names (the last: the shipped).
 RECORDED_NAMES = {
     "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
         "mix_D.h5": "default_mix.h5",
@@ -195,6 +195,9 @@ RECORDED_NAMES = {
         "default_mix_projected2.h5": "default_mix_projected.h5",
     },
     "c92900db2a37da73fdecd39bdb6af62066d74d39f5ae80c54883223d8f169510": {
+        "mix_D.h5": "default_mix.h5",
+    },
+    "3907ae713d2a5bae9de84d7bd99676bffe02795c1fb651745fb52e908dd58d38": {
         "mix_D.h5": "default_mix.h5",
     },
 }
@@ -370,8 +373,8 @@ def join_projected(
 ) -> tuple[Path, str]:
     """One relational model file from two or three: `planar`'s weights for every 2-D scene with
     a rigid part, `projected`'s for the 2-D scenes that no view makes rigid
-    (`RelationalConfig.projected`), and the 3-D scenes with no rigid part through `spatial`'s
-    when given (`RelationalConfig.spatial`), else `planar`'s. All must be relational files of one
+    (`RelationalConfig.projected`), and the 3-D scenes through `spatial`'s when given, but those
+    of a planar mechanism (`RelationalConfig.spatial`); without it, `planar`'s read every 3-D scene. All must be relational files of one
     configuration with view "rectify". Returns (path written, its sha256); ModelFileError (one
     line) otherwise."""
 
