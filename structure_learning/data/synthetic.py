@@ -411,15 +411,18 @@ def structureless_scenes(
 
 
 def structureless_episodes(
-    n_per_kind: int = 200, t: int = 200, dim: int = 2, seed: int = 0, k=(3, 12)
+    n_per_kind: int = 200, t: int = 200, dim: int = 2, seed: int = 0, k=(3, 12), kinds=None
 ) -> Episodes:
     """A dataset file's episodes of the `STRUCTURELESS_SCENES` (no structure, or independent
-    small rigid bodies whose pairs are all linked), `n_per_kind` of each kind with K uniform in
-    `k`, each scene scaled by a random size (0.2-5) and moved, splits seen and unseen alike (one
-    random 80/10/10 cut: the kinds have no topology to hold out)."""
+    small rigid bodies whose pairs are all linked; only `kinds` where given), `n_per_kind` of
+    each kind with K uniform in `k`, each scene scaled by a random size (0.2-5) and moved,
+    splits seen and unseen alike (one random 80/10/10 cut: the kinds have no topology to hold
+    out)."""
     rng = np.random.default_rng([seed, 0x5CE])
     scenes = []
     for kind, make in STRUCTURELESS_SCENES.items():
+        if kinds is not None and kind not in kinds:
+            continue
         for i in range(n_per_kind):
             kk = int(rng.integers(k[0], k[1] + 1))
             x, a = make(k=kk, t=t, dim=dim, seed=[seed, i, len(scenes)])
@@ -476,7 +479,8 @@ def _components(adjacency: np.ndarray) -> np.ndarray:
 
 def main(argv=None) -> int:
     """`python -m structure_learning.data.synthetic OUT.h5 [--dim 2|3] [--per-kind N]
-    [--seed S]`: a dataset file of structureless scenes (`structureless_episodes`)."""
+    [--seed S] [--kinds KIND ...]`: a dataset file of structureless scenes
+    (`structureless_episodes`), of every kind of STRUCTURELESS_SCENES or of those named."""
     import argparse
     import sys
 
@@ -488,11 +492,17 @@ def main(argv=None) -> int:
     ap.add_argument("--per-kind", type=int, default=200)
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--kinds", nargs="+", default=None, metavar="KIND")
     args = ap.parse_args(argv)
     if args.per_kind < 1 or args.frames < 16:
         print("error: --per-kind must be at least 1 and --frames at least 16", file=sys.stderr)
         return 2
-    eps = structureless_episodes(args.per_kind, args.frames, args.dim, args.seed)
+    unknown = sorted(set(args.kinds or ()) - set(STRUCTURELESS_SCENES))
+    if unknown:
+        known = ", ".join(STRUCTURELESS_SCENES)
+        print(f"error: unknown scene kind {', '.join(unknown)} (known: {known})", file=sys.stderr)
+        return 2
+    eps = structureless_episodes(args.per_kind, args.frames, args.dim, args.seed, kinds=args.kinds)
     print(f"wrote {write_episodes(args.out, eps, overwrite=True)}")
     return 0
 

@@ -36,3 +36,14 @@ def test_the_command_writes_the_file_and_refuses_bad_input(tmp_path, capsys):
     assert len(read_episodes(tmp_path / "m.h5")) == len(STRUCTURELESS_SCENES)
     assert main([str(tmp_path / "m.h5"), "--frames", "4"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_the_command_writes_the_kinds_named_only(tmp_path, capsys):
+    out = tmp_path / "rigid.h5"
+    assert main([str(out), "--per-kind", "2", "--frames", "32", "--kinds", "rigid_bars"]) == 0
+    back = read_episodes(out)
+    assert len(back) == 2 and set(back["structure"]) == {"rigid_bars"}
+    capsys.readouterr()
+    assert main([str(out), "--kinds", "rigid_bars", "bars"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bars" in err and "rigid_bodies" in err
