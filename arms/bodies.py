@@ -230,12 +230,11 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
                         "trunk", "trunk", site=None if sub == "toes" else "spine"))  # fmt: skip
     segs.append(Segment("chest", "abdomen", (lordosis, 0.0, (1 - spine_at) * torso), "ball",
                         "trunk", "trunk", site="thorax", level=1))  # fmt: skip
-    top = 0.0
-    segs.append(Segment("lower_neck", "chest", (0.0, 0.0, top), "ball", "neck", "head"))
+    segs.append(Segment("lower_neck", "chest", (0.0, 0.0, 0.0), "ball", "neck", "head"))
     segs.append(Segment("head", "lower_neck", (0.0, 0.0, neck), "ball", "neck", "head", level=1,
                         site="neck", ends={"head": (0.15 * head, 0.0, head)}))  # fmt: skip
     for side, y in SIDES:
-        segs.append(Segment(f"collar_{side}", "chest", (0.0, 0.0, top), "ball", "collar", "arm",
+        segs.append(Segment(f"collar_{side}", "chest", (0.0, 0.0, 0.0), "ball", "collar", "arm",
                             limb=side))  # fmt: skip
         segs.append(
             Segment(f"upper_{side}", f"collar_{side}", (0.0, y * shoulder_w, shoulder_rise),

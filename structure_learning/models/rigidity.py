@@ -202,6 +202,14 @@ def noise_excess(keypoints: np.ndarray) -> np.ndarray:
     return excess[0] if single else excess
 
 
+def _excess(var: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """A distance's variance in units of its keypoints' jitter `floor`: inf where the distance
+    varies but the keypoints show no noise, 0 where it does not vary."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        excess = np.where(floor > 0, var / np.where(floor > 0, floor, 1.0), np.inf)
+    return np.where(var > 0, excess, 0.0)
+
+
 def _pair_statistics(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """[N, T, K, D] -> (cv [N, K, K], noise excess [N, K, K]) from one pass over the distances."""
     # d: [N, T, K, K]; coordinates apart, which keeps the temporaries at [N, T, K, K]
@@ -227,11 +235,7 @@ def _pair_statistics(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     still = _still(x, scale, jitter)
     cv = np.where(still[:, :, None] & still[:, None, :], np.inf, cv)
     jitter = np.nan_to_num(jitter, nan=0.0)  # no estimate: no noise allowance
-    floor = jitter[:, :, None] + jitter[:, None, :]
-    var = std * std
-    with np.errstate(invalid="ignore", divide="ignore"):
-        excess = np.where(floor > 0, var / np.where(floor > 0, floor, 1.0), np.inf)
-    excess = np.where(var > 0, excess, 0.0)
+    excess = _excess(std * std, jitter[:, :, None] + jitter[:, None, :])
     excess = np.where(np.isfinite(cv), excess, np.inf)
     k = x.shape[2]
     cv[:, np.arange(k), np.arange(k)] = 0.0
@@ -254,9 +258,7 @@ def _pair_excess(x: np.ndarray, i: np.ndarray, j: np.ndarray, jitter: np.ndarray
         warnings.simplefilter("ignore", RuntimeWarning)
         mean, var = np.nanmean(d, axis=0), np.nanvar(d, axis=0)
         cv = np.sqrt(var) / mean
-        floor = np.nan_to_num(jitter[i] + jitter[j], nan=0.0)
-        excess = np.where(floor > 0, var / np.where(floor > 0, floor, 1.0), np.inf)
-    return np.nan_to_num(cv, nan=np.inf), np.where(var > 0, excess, 0.0)
+    return np.nan_to_num(cv, nan=np.inf), _excess(var, np.nan_to_num(jitter[i] + jitter[j]))
 
 
 def hinge_chords(probs: np.ndarray, keypoints: np.ndarray, claim: float = 0.5) -> np.ndarray:
@@ -270,39 +272,30 @@ def hinge_chords(probs: np.ndarray, keypoints: np.ndarray, claim: float = 0.5) -
     their probabilities.
 
     probs [K, K] symmetric, keypoints [T, K, D] (NaN where missing) -> a copy of probs. Only
-    pairs with p >= 0.1 are looked at, so the cost is that of the claimed links (any K)."""
+    the claimed links and the pairs with p >= 0.1 that two of them join are measured, so the
+    cost is that of the claimed links (any K)."""
     p = np.array(probs, dtype=np.float64, copy=True)
     k = p.shape[0]
-    if k < 3:
+    claimed = np.triu(p >= claim, 1)
+    if k < 3 or not claimed.any():
         return p
     x = np.asarray(keypoints, dtype=np.float64)
-    claimed = p >= claim
-    np.fill_diagonal(claimed, False)
-    iu, ju = np.nonzero(np.triu(p >= 0.1, 1))
-    if not len(iu) or not claimed.any():
-        return p
-    links = [np.flatnonzero(row) for row in claimed]
     jitter = jitter_variance(x)
-    cache: dict[tuple[int, int], bool] = {}
-
-    def rigid(a: int, b: int) -> bool:
-        key = (min(a, b), max(a, b))
-        if key not in cache:
-            cv, ex = _pair_excess(x, np.array([key[0]]), np.array([key[1]]), jitter)
-            cache[key] = bool(ex[0] < NOISE_RIGID or cv[0] < CHORD_CV)
-        return cache[key]
-
-    for a, b in zip(iu, ju):
-        common = np.intersect1d(links[a], links[b], assume_unique=True)
-        if not len(common):
-            continue
-        cv, ex = _pair_excess(x, np.array([a]), np.array([b]), jitter)
-        if not (ex[0] > CHORD_EXCESS and cv[0] > CHORD_CV):
-            continue
-        hinge = [c for c in common if rigid(a, c) and rigid(c, b)]
-        if hinge:
-            both = max(p[a, c] * p[c, b] for c in hinge)
-            p[a, b] = p[b, a] = p[a, b] * (1.0 - both)
+    li, lj = np.nonzero(claimed)
+    cv, ex = _pair_excess(x, li, lj, jitter)
+    keep = (ex < NOISE_RIGID) | (cv < CHORD_CV)  # the claimed links rigid within their noise
+    rigid = csr_matrix((np.ones(keep.sum()), (li[keep], lj[keep])), shape=(k, k))
+    rigid = rigid + rigid.T
+    # pairs that two rigid claimed links join through a third keypoint
+    ci, cj = (rigid @ rigid).multiply(np.triu(p >= 0.1, 1)).nonzero()
+    if not len(ci):
+        return p
+    cv, ex = _pair_excess(x, ci, cj, jitter)
+    swings = (ex > CHORD_EXCESS) & (cv > CHORD_CV)
+    for a, b in zip(ci[swings], cj[swings]):
+        hinges = np.intersect1d(rigid[a].indices, rigid[b].indices, assume_unique=True)
+        both = (p[a, hinges] * p[hinges, b]).max()
+        p[a, b] = p[b, a] = p[a, b] * (1.0 - both)
     return p
 
 
