@@ -542,8 +542,9 @@ def planar_excess(y: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 
 #: a 3-D scene is a planar mechanism seen in 3-D where its keypoints lie in one plane: the
 #: spread of every seen position off its best plane is below FLAT_BELOW times its spread along
-#: the plane's shorter axis (`out_of_plane`). Planar arms at 3 % noise of a link give up to
-#: 0.045; spatial arms, bodies and real people 0.25 and more
+#: the plane's shorter axis (`out_of_plane`). A planar chain at 3 % noise of a link stays below
+#: half of it, a chain moving in 3-D above twice it (tests/test_structure_learning/
+#: test_views_projected.py)
 FLAT_BELOW = 0.1
 
 
