@@ -371,8 +371,9 @@ def join_projected(
     out: str | os.PathLike,
     spatial: str | os.PathLike | None = None,
 ) -> tuple[Path, str]:
-    """One relational model file from two or three: `planar`'s weights for every 2-D scene with
-    a rigid part, `projected`'s for the 2-D scenes that no view makes rigid
+    """One relational model file from two or three: `planar`'s weights with `projected`'s for
+    every 2-D scene with a rigid part (`Relational._gated_forward`), `projected`'s alone for the
+    2-D scenes that no view makes rigid
     (`RelationalConfig.projected`), and the 3-D scenes through `spatial`'s when given, but those
     of a planar mechanism (`RelationalConfig.spatial`); without it, `planar`'s read every 3-D scene. All must be relational files of one
     configuration with view "rectify". Returns (path written, its sha256); ModelFileError (one

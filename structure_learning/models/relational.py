@@ -93,9 +93,13 @@ class RelationalConfig:
     view: str = "rectify"
     # a second set of the same network's weights for the 2-D scenes that no view makes rigid
     # (3-D motion seen through one camera: `views.planar_excess` above `views.PROJECTED_FROM`);
-    # every other scene, and 3-D input unless `spatial`, goes through the first set. Its
-    # weights come from another trained file (`structure-learning join`); training never sets
-    # it (needs view "rectify", which finds the scenes' rigid parts)
+    # the other 2-D scenes, those with a rigid part, are read by both sets, the mean of their
+    # logits (under tracker noise the cue cannot tell a planar mechanism from 3-D motion with a
+    # link parallel to the image, and only the second set knows independent movers), but for
+    # crowded ones (`SPARSE_FROM` keypoints or more: the first set's alone, one network); 3-D
+    # input unless `spatial` goes through the first set. Its weights come from another trained
+    # file (`structure-learning join`); training never sets it (needs view "rectify", which
+    # finds the scenes' rigid parts)
     projected: bool = False
     # a third set for 3-D scenes, trained on spatial arms, bodies and independent movers in
     # 3-D, so it does not read every scene as one object as the first set does; only a planar
@@ -661,20 +665,26 @@ class Relational(nn.Module):
     def _gated_forward(
         self, keypoints: torch.Tensor, mask: torch.Tensor, other: Relational, flat=None
     ) -> torch.Tensor:
-        """Scenes with a rigid part through the first weights, the others (`views.planar_excess`
-        above `views.PROJECTED_FROM`) through `other`'s: `projected` for rectified 2-D scenes,
-        `spatial` for 3-D ones, where the first weights keep only the scenes that are `flat`
-        [B] too (a planar mechanism seen in 3-D)."""
+        """Scenes without a rigid part (`views.planar_excess` above `views.PROJECTED_FROM`)
+        through `other`'s weights: `projected` for rectified 2-D scenes, `spatial` for 3-D
+        ones. A 3-D scene keeps the first weights only where it is `flat` [B] too (a planar
+        mechanism seen in 3-D); a 2-D scene with a rigid part (`flat` None) gets the mean of
+        both sets' logits, but for crowded scenes (the edge list's, `uses_edge_list`), which
+        keep the first set's alone and so the cost of one network."""
         far = planar_excess(keypoints, mask) > PROJECTED_FROM
         if flat is not None:
             far = far | ~flat.to(far.device)
         other.sparse_from, other.candidates = self.sparse_from, self.candidates
-        if not far.any():
-            return self._plain_forward(keypoints, mask)
         if far.all():
             return other._plain_forward(keypoints, mask)
+        near = ~far
+        first = self._plain_forward(keypoints[near], mask[near])
+        if flat is None and not self.uses_edge_list(keypoints.shape[1]):
+            first = 0.5 * (first + other._plain_forward(keypoints[near], mask[near]))
+        if near.all():
+            return first
         out = keypoints.new_empty(mask.shape + mask.shape[-1:])
-        out[~far] = self._plain_forward(keypoints[~far], mask[~far]).to(out.dtype)
+        out[near] = first.to(out.dtype)
         out[far] = other._plain_forward(keypoints[far], mask[far]).to(out.dtype)
         return out
 

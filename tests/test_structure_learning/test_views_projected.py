@@ -121,23 +121,35 @@ def batch(*scenes: np.ndarray):
     return kp, torch.ones(kp.shape[:2], dtype=torch.bool)
 
 
-def test_projected_scenes_go_through_the_second_weights_and_planar_ones_do_not():
+def test_projected_scenes_go_through_the_second_weights_and_planar_ones_through_both():
     torch.manual_seed(0)
     joined = Relational(tiny_config(projected=True)).eval()
     plain = Relational(tiny_config()).eval()
+    second = Relational(tiny_config()).eval()
     plain.load_state_dict({k: v for k, v in joined.state_dict().items() if "projected." not in k})
     with torch.no_grad():
         joined.projected.out.bias.fill_(50.0)  # the second weights: every pair linked
+        second.load_state_dict(joined.projected.state_dict())
         planar = tilted_chain()[:, :5]
         projected = projected_chain()[:120]
         kp, mask = batch(planar, projected)
         out = joined(kp, mask)
         alone = plain(kp, mask)
+        rectified = views.rectify_plane(kp, mask)
+        both = 0.5 * (
+            plain._plain_forward(rectified, mask) + second._plain_forward(rectified, mask)
+        )
     k = kp.shape[1]
     off = ~torch.eye(k, dtype=torch.bool)
-    assert torch.allclose(out[0], alone[0], atol=1e-5)  # planar: the first weights
-    assert (out[1][off] > 40).all()  # projected: the second
+    # planar (a rigid part): the mean of both sets' logits
+    assert torch.allclose(out[0], both[0], atol=1e-4)
+    assert not torch.allclose(out[0], alone[0], atol=1e-2)
+    assert (out[1][off] > 40).all()  # projected: the second alone
     assert not (alone[1][off] > 40).all()
+    # a crowded scene (the edge list) keeps the first set's alone: one network's cost
+    joined.sparse_from = plain.sparse_from = 2
+    with torch.no_grad():
+        assert torch.allclose(joined(kp[:1], mask[:1]), plain(kp[:1], mask[:1]), atol=1e-5)
     # 3-D input never goes to the second weights
     kp3 = torch.cat([kp, torch.zeros_like(kp[..., :1])], -1)
     with torch.no_grad():
