@@ -678,9 +678,11 @@ class Relational(nn.Module):
         if far.all():
             return other._plain_forward(keypoints, mask)
         near = ~far
-        first = self._plain_forward(keypoints[near], mask[near])
         if flat is None and not self.uses_edge_list(keypoints.shape[1]):
-            first = 0.5 * (first + other._plain_forward(keypoints[near], mask[near]))
+            geometry = self.dense_geometry(keypoints[near], mask[near])  # computed once
+            first = 0.5 * (self.dense_network(geometry) + other.dense_network(geometry))
+        else:
+            first = self._plain_forward(keypoints[near], mask[near])
         if near.all():
             return first
         out = keypoints.new_empty(mask.shape + mask.shape[-1:])
@@ -746,6 +748,12 @@ class Relational(nn.Module):
 
     def dense_forward(self, keypoints: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """Every pair at once, as trained: [B, K, K, H] edges, [B, K, K, K] triangles."""
+        return self.dense_network(self.dense_geometry(keypoints, mask))
+
+    def dense_geometry(self, keypoints: torch.Tensor, mask: torch.Tensor) -> tuple:
+        """What `dense_network` reads, which has no weights: the pair evidence, the ordered
+        pairs, the triangles' excess and nearest thirds, the partners each keypoint gathers
+        from (the same for every set of weights of one configuration)."""
         k = keypoints.shape[1]
         ordered = ordered_pair_mask(mask)
         evidence, distance = pair_geometry(
@@ -756,13 +764,19 @@ class Relational(nn.Module):
             self.config.spectral_spacing,
             self.config.prediction_lags,
         )
-        e = self.embed(evidence / FEATURE_SCALE)
         excess = excess_of(distance, clamp=False)
         m = self.config.triangle_neighbours
         near = nearest_thirds(excess, ordered, m) if 0 < m < k - 2 else None
-        excess = excess.clamp(max=10.0).to(e.dtype)
+        excess = excess.clamp(max=10.0).to(evidence.dtype)
         m = self.config.node_neighbours
         gather = nearest_partners(distance, ordered, m) if 0 < m < k - 1 else ordered
+        return evidence, ordered, excess, near, gather
+
+    def dense_network(self, geometry: tuple) -> torch.Tensor:
+        """The link logits [B, K, K] of `dense_geometry`'s output, through these weights."""
+        evidence, ordered, excess, near, gather = geometry
+        e = self.embed(evidence / FEATURE_SCALE)
+        excess = excess.to(e.dtype)
         for layer, triangle in zip(self.layers, self.triangles):
             e = triangle(layer(e, gather), ordered, excess, near)
         logits = self.out(e).squeeze(-1)

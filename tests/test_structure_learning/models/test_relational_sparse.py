@@ -48,13 +48,16 @@ def test_nearest_by_mean_distance_is_exact(holes):
 
 
 def _both(net, x, mask):
+    """The first set of weights through the dense path and through the edge list (a joined
+    file reads a small 2-D scene with a rigid part by two sets, a crowded one by the first)."""
     with torch.inference_mode():
-        saved = net.sparse_from
+        saved = net.sparse_from, net.projected
+        net.projected = None
         net.sparse_from = None
         dense = net(x, mask)
         net.sparse_from = 0
         sparse = net(x, mask)
-        net.sparse_from = saved
+        net.sparse_from, net.projected = saved
     return dense, sparse
 
 
