@@ -17,8 +17,9 @@ data/spatial_fixed_tilted.h5 where they exist; the test part of its unseen split
 Prints the 5 %, 50 % and 95 % quantiles of both over the scenes, and the share of scenes above
 PROJECTED_FROM; its figures are `projected_share_<file stem>_n<noise>=` (%). With `--f1` it
 also prints the pooled F1 of a joined relational file (default: the shipped one) with every
-scene read by its first weights, by its second, and as the cue sends them (figures
-`f1_first_`, `f1_second_`, `f1_cue_<file stem>_n<noise>=`): what the cue gains or costs. Run it again when
+scene read as a scene with a rigid part (its first and second weights together, the mean of
+their logits), by its second weights alone, and as the cue sends them (figures `f1_both_`,
+`f1_second_`, `f1_cue_<file stem>_n<noise>=`): what the cue gains or costs. Run it again when
 the view search, the cue or PROJECTED_FROM change (docs/results.md, "One file for planar and
 projected scenes").
 """
@@ -78,14 +79,15 @@ def planar_scenes(files: list[Path], noise_levels: list[float], episodes: int):
 
 
 def routed_f1(predictor, scenes: list[np.ndarray], truths: list[np.ndarray]) -> dict:
-    """Pooled F1 of a joined relational predictor with every scene sent to its first weights,
-    to its second, and as `views.PROJECTED_FROM` sends them."""
+    """Pooled F1 of a joined relational predictor with every scene read as one with a rigid
+    part (both weight sets), by its second weights alone, and as `views.PROJECTED_FROM` sends
+    them."""
     from unittest import mock
 
     from structure_learning.models import relational
 
     out = {}
-    for name, cut in (("first", np.inf), ("second", -np.inf), ("cue", views.PROJECTED_FROM)):
+    for name, cut in (("both", np.inf), ("second", -np.inf), ("cue", views.PROJECTED_FROM)):
         with mock.patch.object(relational, "PROJECTED_FROM", cut):
             out[name] = pooled_scores(predictor.probabilities(scenes), truths)["f1"]
     return out
@@ -119,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         if not f.is_file():
             return ap.fail(f"{f}: no such dataset file")
     head = f"{'file':28s} noise  objective q05 q50 q95    excess q05 q50 q95   projected"
-    print(head + ("   F1 first second    cue" if args.f1 else ""))
+    print(head + ("    F1 both second    cue" if args.f1 else ""))
     figures = []
     try:
         for f, noise, scenes, truths in planar_scenes(files, args.noise, args.episodes):
@@ -135,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
             figures.append((f"projected_share_{name}", share, ".1f"))
             if predictor is not None:
                 f1 = routed_f1(predictor, scenes, truths)
-                line += f"   {f1['first']:8.4f} {f1['second']:6.4f} {f1['cue']:6.4f}"
-                figures += [(f"f1_{k}_{name}", f1[k], ".4f") for k in ("first", "second", "cue")]
+                line += f"   {f1['both']:8.4f} {f1['second']:6.4f} {f1['cue']:6.4f}"
+                figures += [(f"f1_{k}_{name}", f1[k], ".4f") for k in ("both", "second", "cue")]
             print(line, flush=True)
     except INPUT_ERRORS as err:
         return ap.fail(str(err))

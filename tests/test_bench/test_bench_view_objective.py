@@ -42,7 +42,7 @@ def test_f1_per_weight_set_and_with_the_cue(tmp_path, capsys):
     figures = dict(
         line.split("=") for line in capsys.readouterr().out.splitlines() if line.startswith("f1_")
     )
-    assert set(figures) == {f"f1_{k}_fixed_n0.000" for k in ("first", "second", "cue")}
+    assert set(figures) == {f"f1_{k}_fixed_n0.000" for k in ("both", "second", "cue")}
     assert all(0 <= float(v) <= 1 for v in figures.values())
-    # a frontal planar scene has its links rigid: the cue reads it with the first weights
-    assert figures["f1_cue_fixed_n0.000"] == figures["f1_first_fixed_n0.000"]
+    # a frontal planar scene has its links rigid: the cue reads it as one with a rigid part
+    assert figures["f1_cue_fixed_n0.000"] == figures["f1_both_fixed_n0.000"]
