@@ -1,0 +1,351 @@
+"""The tables of docs/results.md, "The shipped default model", generated from the bench outputs
+in docs/results/default_model/ (`STEM_TAG.txt`: what one bench command printed for one model;
+the commands and tags are in that folder's README.md).
+
+    python -m structure_learning.reporting.default_model_tables --write   # into the docs
+    python -m structure_learning.reporting.default_model_tables --check   # exit 1 if stale
+
+Each table has one column per model (`COLUMNS`: tag and heading) and one row per measurement;
+a cell reads one output file (`files_*`: the table rows of `python -m bench.files`; `views_*`:
+those of `python -m bench.views`; the others: their `name=value` figures) and is "-" where
+that model has no such output. A block lies between `<!-- generated:NAME -->` and
+`<!-- /generated:NAME -->` as in `docs_tables`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from structure_learning.reporting.docs_tables import replace_blocks
+
+ROOT = Path(__file__).resolve().parents[2]
+OUTPUTS = ROOT / "docs" / "results" / "default_model"
+DOC = ROOT / "docs" / "results.md"
+#: (tag of the output files, column heading)
+COLUMNS = (
+    ("before", "before (2026-12-18)"),
+    ("previous", "previous (317ff11)"),
+    ("one_set", "one set per 2-D scene (a105c97)"),
+    ("shipped", "shipped"),
+)
+MISSING = "-"
+
+
+class Outputs:
+    """The bench outputs of one folder, read once each."""
+
+    def __init__(self, folder: str | Path = OUTPUTS):
+        self.folder = Path(folder)
+        self._text: dict[str, str | None] = {}
+
+    def text(self, stem: str, tag: str) -> str | None:
+        name = f"{stem}_{tag}.txt"
+        if name not in self._text:
+            path = self.folder / name
+            self._text[name] = path.read_text() if path.is_file() else None
+        return self._text[name]
+
+    def figures(self, stem: str, tag: str) -> dict[str, str] | None:
+        """name=value lines; a structureless output's model prefix (the first of its models
+        but `rigidity`) is dropped from its names."""
+        text = self.text(stem, tag)
+        if text is None:
+            return None
+        out = {}
+        for line in text.splitlines():
+            name, eq, value = line.partition("=")
+            if eq and " " not in name:
+                out[name] = value.strip()
+        if stem == "structureless":
+            models = [k.split(".")[0] for k in out if "." in k]
+            first = next((m for m in models if m != "rigidity"), None)
+            out = {k[len(first) + 1 :]: v for k, v in out.items() if k.startswith(f"{first}.")}
+        return out
+
+    def sections(self, stem: str, tag: str) -> dict[str, dict[str, str]] | None:
+        """The figures of each `== COMMAND` section of an output of several commands (the
+        mocap variants), by the words of its command after `python -m bench.mocap FILE`."""
+        text = self.text(stem, tag)
+        if text is None:
+            return None
+        out: dict[str, dict[str, str]] = {}
+        current = None
+        for line in text.splitlines():
+            if line.startswith("== "):
+                current = " ".join(line[3:].split()[4:])
+                out[current] = {}
+            elif current is not None:
+                name, eq, value = line.partition("=")
+                if eq and " " not in name:
+                    out[current][name] = value.strip()
+        return out
+
+    def files_f1(self, stem: str, tag: str) -> dict[tuple[str, float], float] | None:
+        """(file name, noise) -> F1 of a `bench.files` output."""
+        text = self.text(stem, tag)
+        if text is None:
+            return None
+        out = {}
+        for line in text.splitlines():
+            w = line.split()
+            if len(w) >= 5 and w[0].endswith(".h5") and _number(w[2]) and _number(w[4]):
+                out[(w[0], round(float(w[2]), 4))] = float(w[4])
+        return out
+
+    def views_lowest(self, stem: str, tag: str) -> dict[float, float] | None:
+        """noise -> the lowest rectified F1 over tilts and perspectives of a `bench.views`
+        output."""
+        text = self.text(stem, tag)
+        if text is None:
+            return None
+        out: dict[float, float] = {}
+        for line in text.splitlines():
+            w = line.split()
+            if len(w) == 5 and all(_number(x) for x in w):
+                noise = round(float(w[0]), 4)
+                out[noise] = min(out.get(noise, 1.0), float(w[3]))
+        return out
+
+
+def _number(text: str) -> bool:
+    return re.fullmatch(r"-?\d+(\.\d+)?", text) is not None
+
+
+Cell = Callable[[Outputs, str], str | None]
+
+
+def files_cell(stem: str, file: str, noises: Sequence[float], digits: int = 4) -> Cell:
+    def cell(out: Outputs, tag: str) -> str | None:
+        f1 = out.files_f1(stem, tag)
+        if f1 is None or any((file, n) not in f1 for n in noises):
+            return None
+        return " / ".join(f"{f1[(file, n)]:.{digits}f}" for n in noises)
+
+    return cell
+
+
+def views_cell(stem: str, noises: Sequence[float]) -> Cell:
+    def cell(out: Outputs, tag: str) -> str | None:
+        low = out.views_lowest(stem, tag)
+        if low is None or any(n not in low for n in noises):
+            return None
+        return " / ".join(f"{low[n]:.4f}" for n in noises)
+
+    return cell
+
+
+def figure_cell(stem: str, names: Sequence[str], fmt: str = "{}") -> Cell:
+    def cell(out: Outputs, tag: str) -> str | None:
+        fig = out.figures(stem, tag)
+        if fig is None or any(n not in fig for n in names):
+            return None
+        return " / ".join(fmt.format(float(fig[n])) for n in names)
+
+    return cell
+
+
+def mocap_cell(view: str) -> Cell:
+    """clean / 1 % noise F1, in brackets without the rigid non-links."""
+
+    def cell(out: Outputs, tag: str) -> str | None:
+        fig = out.figures("mocap", tag)
+        names = [f"f1_{view}{s}" for s in ("", "_noisy")]
+        if fig is None or any(n not in fig for n in names):
+            return None
+        f1 = " / ".join(f"{float(fig[n]):.3f}" for n in names)
+        kept = [fig.get(f"{n}_rigid_excluded") for n in names]
+        if None in kept:
+            return f1
+        return f1 + " (" + " / ".join(f"{float(k):.3f}" for k in kept) + ")"
+
+    return cell
+
+
+def variant_cell(variant: str, view: str) -> Cell:
+    """clean / 1 % noise F1 of one view of the walk under one variant of `bench.mocap`."""
+
+    def cell(out: Outputs, tag: str) -> str | None:
+        fig = (out.sections("mocap_variants", tag) or {}).get(variant)
+        names = [f"f1_{view}{s}" for s in ("", "_noisy")]
+        if fig is None or any(n not in fig for n in names):
+            return None
+        return " / ".join(f"{float(fig[n]):.3f}" for n in names)
+
+    return cell
+
+
+def structureless_cell(kind: str, f1: bool = False) -> Cell:
+    """false links per scene, 2-D / 3-D (and the F1 of a kind with links)."""
+
+    def cell(out: Outputs, tag: str) -> str | None:
+        fig = out.figures("structureless", tag)
+        names = [f"{kind}_{d}d.false_links" for d in (2, 3)]
+        if fig is None or any(n not in fig for n in names):
+            return None
+        text = " / ".join(f"{float(fig[n]):g}" for n in names)
+        scores = [fig.get(f"{kind}_{d}d.f1") for d in (2, 3)]
+        if f1 and None not in scores:
+            text += " (" + " / ".join(f"{float(s):.3f}" for s in scores) + ")"
+        return text
+
+    return cell
+
+
+def mean_nolinks(out: Outputs, tag: str) -> str | None:
+    fig = out.figures("structureless", tag)
+    if fig is None or "false_links_nolinks" not in fig:
+        return None
+    return f"{float(fig['false_links_nolinks']):.2f}"
+
+
+TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
+    "default-model-files": (
+        "input (F1, noise 0 / 1 / 3 % where three)",
+        [
+            ("`fixed.h5`, 2-D (0 / 1 %)", files_cell("files", "fixed.h5", (0.0, 0.01))),
+            ("`dynamic.h5`, 2-D (0 / 1 %)", files_cell("files", "dynamic.h5", (0.0, 0.01))),
+            ("`fixed.h5` through tilted cameras, lowest (0 %)", views_cell("views", (0.0,))),
+            (
+                "`dynamic.h5` through tilted cameras, lowest (1 / 3 %)",
+                views_cell("views_dynamic", (0.01, 0.03)),
+            ),
+            (
+                "spatial arms through one camera (`spatial_fixed_tilted_s3.h5`, 0 / 1 %)",
+                files_cell("files_spatial", "spatial_fixed_tilted_s3.h5", (0.0, 0.01)),
+            ),
+            (
+                "sliding spatial arms through one camera (`spatial_dynamic_tilted.h5`, 0 / 1 %)",
+                files_cell("files_spatial", "spatial_dynamic_tilted.h5", (0.0, 0.01)),
+            ),
+            (
+                "people through one camera, held out (`humans_camera_s9.h5`, 0 / 1 %)",
+                files_cell("files_humans", "humans_camera_s9.h5", (0.0, 0.01), 3),
+            ),
+            (
+                "`fixed.h5` as 3-D keypoints",
+                files_cell("files_lifted", "fixed.h5", (0.0, 0.01, 0.03)),
+            ),
+            (
+                "`dynamic.h5` as 3-D keypoints",
+                files_cell("files_lifted", "dynamic.h5", (0.0, 0.01, 0.03)),
+            ),
+            (
+                "spatial arms in 3-D (`spatial_fixed.h5`)",
+                files_cell("files_3d", "spatial_fixed.h5", (0.0, 0.01, 0.03)),
+            ),
+            (
+                "sliding spatial arms in 3-D (`spatial_dynamic.h5`)",
+                files_cell("files_3d", "spatial_dynamic.h5", (0.0, 0.01, 0.03)),
+            ),
+            (
+                "walking bodies in 3-D (`bodies_s7.h5`, 40 scenes)",
+                files_cell("files_3d", "bodies_s7.h5", (0.0, 0.01, 0.03)),
+            ),
+            (
+                "crowded chains (`bench.chains`), false links",
+                figure_cell("chains", ("crowded_false",), "{:.0f}"),
+            ),
+        ],
+    ),
+    "default-model-mocap": (
+        "the walk (F1 clean / 1 % noise; without rigid non-links)",
+        [
+            ("3-D joint positions", mocap_cell("3d")),
+            ("front view", mocap_cell("front")),
+            ("side view", mocap_cell("side")),
+            ("30° tilted, perspective 0.3", mocap_cell("tilt30")),
+        ],
+    ),
+    "default-model-mocap-variants": (
+        "clips of the walk, view (F1 clean / 1 % noise)",
+        [
+            (f"`{variant}`, {label}", variant_cell(variant, view))
+            for variant in ("--frames 100", "--frames 400", "--fps 60")
+            for view, label in (
+                ("3d", "3-D"),
+                ("front", "front"),
+                ("side", "side"),
+                ("tilt30", "tilted"),
+            )  # fmt: skip
+        ],
+    ),
+    "default-model-structureless": (
+        "scene (false links per scene, 2-D / 3-D)",
+        [
+            ("i.i.d. noise", structureless_cell("iid_noise")),
+            ("random walks", structureless_cell("random_walks")),
+            ("smooth independent paths", structureless_cell("smooth_paths")),
+            ("still points, 1 % jitter (a warning, no link)", structureless_cell("still_points")),
+            ("single joints of different arms", structureless_cell("single_keypoints")),
+            ("mean of the kinds above, 2-D and 3-D", mean_nolinks),
+            ("three independent rigid bars (F1)", structureless_cell("rigid_bars", True)),
+            ("bodies of 2-3 keypoints (F1)", structureless_cell("rigid_bodies", True)),
+        ],
+    ),
+    "default-model-calibration": (
+        "set (expected calibration error)",
+        [
+            (name, figure_cell("calibration", (f"ece_{key}",), "{:.4f}"))
+            for name, key in (
+                ("planar arms", "planar"),
+                ("spatial arms", "spatial"),
+                ("bodies through one camera", "bodies"),
+                ("independent movers", "movers"),
+                ("all sets pooled", "all"),
+            )
+        ],
+    ),
+}
+
+
+def table_md(first: str, rows: list[tuple[str, Cell]], out: Outputs) -> list[str]:
+    lines = [
+        "| " + " | ".join([first] + [head for _, head in COLUMNS]) + " |",
+        "|" + "---|" * (len(COLUMNS) + 1),
+    ]
+    for label, cell in rows:
+        values = [cell(out, tag) or MISSING for tag, _ in COLUMNS]
+        lines.append("| " + " | ".join([label] + values) + " |")
+    return lines
+
+
+def blocks(folder: str | Path = OUTPUTS) -> dict[str, list[str]]:
+    out = Outputs(folder)
+    return {name: table_md(first, rows, out) for name, (first, rows) in TABLES.items()}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m structure_learning.reporting.default_model_tables",
+        description=__doc__.split("\n")[0],
+    )
+    parser.add_argument("outputs", nargs="?", default=str(OUTPUTS))
+    mode = parser.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--write", action="store_true", help="replace the blocks in the docs")
+    mode.add_argument("--check", action="store_true", help="exit 1 where a block is stale")
+    args = parser.parse_args(argv)
+    if not Path(args.outputs).is_dir():
+        print(f"error: {args.outputs} is not a folder of bench outputs", file=sys.stderr)
+        return 2
+    text, changed = replace_blocks(DOC.read_text(), blocks(args.outputs))
+    if args.write and changed:
+        DOC.write_text(text)
+    if args.check and changed:
+        print(
+            "stale generated blocks (run python -m "
+            "structure_learning.reporting.default_model_tables --write): "
+            + ", ".join(f"docs/results.md: {name}" for name in changed),
+            file=sys.stderr,
+        )
+        return 1
+    for name in changed:
+        print(f"wrote docs/results.md: {name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
