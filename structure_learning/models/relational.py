@@ -52,6 +52,12 @@ FEATURE_SCALE = 4.0
 # both chosen by bench/scale.py and bench/sparse_check.py (docs/models.md, "Crowded scenes")
 SPARSE_FROM = 32
 CANDIDATES = 16
+# A 2-D scene with a rigid part is read by the first and second sets together: the mean of
+# their logits, but never more than SURE_MARGIN below the first set's own, so a link the first
+# reads as sure (a rigid link of a planar mechanism, logit about 6-8) stays one whatever the
+# second says, while the second still overrules the first's weak links (about 0-4 between
+# independent rigid bars)
+SURE_MARGIN = 4.0
 NOT_LINKED = -1.0e4  # the logit of a pair off the candidate edges: probability 0 in float32  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
 
 
@@ -94,7 +100,7 @@ class RelationalConfig:
     # a second set of the same network's weights for the 2-D scenes that no view makes rigid
     # (3-D motion seen through one camera: `views.planar_excess` above `views.PROJECTED_FROM`);
     # the other 2-D scenes, those with a rigid part, are read by both sets, the mean of their
-    # logits (under tracker noise the cue cannot tell a planar mechanism from 3-D motion with a
+    # logits but never SURE_MARGIN below the first's (under tracker noise the cue cannot tell a planar mechanism from 3-D motion with a
     # link parallel to the image, and only the second set knows independent movers), but for
     # crowded ones (`SPARSE_FROM` keypoints or more: the first set's alone, one network); 3-D
     # input unless `spatial` goes through the first set. Its weights come from another trained
@@ -669,7 +675,7 @@ class Relational(nn.Module):
         through `other`'s weights: `projected` for rectified 2-D scenes, `spatial` for 3-D
         ones. A 3-D scene keeps the first weights only where it is `flat` [B] too (a planar
         mechanism seen in 3-D); a 2-D scene with a rigid part (`flat` None) gets the mean of
-        both sets' logits, but for crowded scenes (the edge list's, `uses_edge_list`), which
+        both sets' logits, never `SURE_MARGIN` below the first's own, but for crowded scenes (the edge list's, `uses_edge_list`), which
         keep the first set's alone and so the cost of one network."""
         far = planar_excess(keypoints, mask) > PROJECTED_FROM
         if flat is not None:
@@ -680,7 +686,8 @@ class Relational(nn.Module):
         near = ~far
         if flat is None and not self.uses_edge_list(keypoints.shape[1]):
             geometry = self.dense_geometry(keypoints[near], mask[near])  # computed once
-            first = 0.5 * (self.dense_network(geometry) + other.dense_network(geometry))
+            own = self.dense_network(geometry)
+            first = torch.maximum(0.5 * (own + other.dense_network(geometry)), own - SURE_MARGIN)
         else:
             first = self._plain_forward(keypoints[near], mask[near])
         if near.all():

@@ -19,7 +19,7 @@ from structure_learning.inference.packaged import (
     save_packaged,
 )
 from structure_learning.inference.predictor import predictor_from_packaged
-from structure_learning.models.relational import Relational, RelationalConfig
+from structure_learning.models.relational import SURE_MARGIN, Relational, RelationalConfig
 
 
 def excess(x: np.ndarray) -> float:
@@ -146,6 +146,13 @@ def test_projected_scenes_go_through_the_second_weights_and_planar_ones_through_
     assert not torch.allclose(out[0], alone[0], atol=1e-2)
     assert (out[1][off] > 40).all()  # projected: the second alone
     assert not (alone[1][off] > 40).all()
+    # where the second set says no to everything, the first's links stay at most SURE_MARGIN
+    # below its own logits
+    with torch.no_grad():
+        joined.projected.out.bias.fill_(-50.0)
+        out = joined(kp, mask)
+        own = plain._plain_forward(rectified, mask)
+    torch.testing.assert_close(out[0], own[0] - SURE_MARGIN, atol=1e-4, rtol=0)
     # a crowded scene (the edge list) keeps the first set's alone: one network's cost
     joined.sparse_from = plain.sparse_from = 2
     with torch.no_grad():
