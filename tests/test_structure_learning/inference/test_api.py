@@ -202,6 +202,18 @@ def test_the_default_model_keeps_independent_rigid_bodies_in_3d_apart():
         assert (p[a > 0] >= 0.9).all() and (p[a == 0] < 0.9).all(), seed
 
 
+def test_the_default_model_keeps_independent_rigid_bars_in_an_image_apart():
+    """2-D bars that move each on its own have a rigid part, so the planar weights read them,
+    which link everything in a scene as one object; with the projected weights beside them
+    (trained with independent movers) each bar's link is found and none joins two bars."""
+    from structure_learning.data.synthetic import rigid_bars_scene
+
+    for seed in range(5):
+        x, a = rigid_bars_scene(k=6, t=200, dim=2, seed=seed)
+        p = infer_structure(x).probabilities
+        assert (p[a > 0] >= 0.99).all() and (p[a == 0] < 0.4).all(), seed
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_the_default_model_takes_no_pair_across_a_swinging_joint_for_a_link(seed):
     """Chains whose joints each swing by one sine, through straight: the distance across such a
