@@ -10,8 +10,8 @@ the shipped `relational.pt`) twice: the dense path (every pair, as trained) and 
 of each keypoint's `--candidates` nearest partners, forced on whatever K (`sparse_from = 0`; by
 default only scenes of `SPARSE_FROM` keypoints or more take it). 2-D scenes go through the
 first weight set of a joined file in both (a small 2-D scene with a rigid part is read by two
-sets, a crowded one by the first alone: the check compares the paths of one set). Prints per file and split the
-episodes, pairs, pairs whose prediction at threshold 0.5 differs, the largest change of a
+sets, a crowded one by the first alone: the check compares the paths of one set). Prints per
+file and split the episodes, pairs, pairs whose prediction at threshold 0.5 differs, the largest change of a
 probability and the largest dense probability of a pair the edge list leaves out; then the
 figures, over all files: `max_dp=`, `max_p_left_out=` and `disagreements=`. Run it again when
 the shipped file or the constants behind the edge list (structure_learning/models/relational.py:
@@ -46,16 +46,13 @@ def compare(predictor, eps: list[np.ndarray], candidates: int, threshold: float 
     net = predictor.network
     saved = net.sparse_from, net.candidates, getattr(net, "projected", None)
     try:
-        if saved[2] is not None:
-            net.projected = None  # one set's two paths
+        net.projected = None  # one set's two paths
         net.sparse_from = None
         dense = predictor.probabilities(eps)
         net.sparse_from, net.candidates = 0, candidates
         sparse = predictor.probabilities(eps)
     finally:
-        net.sparse_from, net.candidates = saved[:2]
-        if saved[2] is not None:
-            net.projected = saved[2]
+        net.sparse_from, net.candidates, net.projected = saved
     pairs = wrong = 0
     max_dp = max_left = 0.0
     for p, q in zip(dense, sparse):

@@ -99,10 +99,10 @@ class RelationalConfig:
     view: str = "rectify"
     # a second set of the same network's weights for the 2-D scenes that no view makes rigid
     # (3-D motion seen through one camera: `views.planar_excess` above `views.PROJECTED_FROM`);
-    # the other 2-D scenes, those with a rigid part, are read by both sets, the mean of their
-    # logits but never SURE_MARGIN below the first's (under tracker noise the cue cannot tell a planar mechanism from 3-D motion with a
-    # link parallel to the image, and only the second set knows independent movers), but for
-    # crowded ones (`SPARSE_FROM` keypoints or more: the first set's alone, one network); 3-D
+    # the other 2-D scenes, those with a rigid part, are read by both sets (`SURE_MARGIN`:
+    # under tracker noise the cue cannot tell a planar mechanism from 3-D motion with a link
+    # parallel to the image, and only the second set knows independent movers), but crowded
+    # ones (`SPARSE_FROM` keypoints or more: the first set's alone, one network); 3-D
     # input unless `spatial` goes through the first set. Its weights come from another trained
     # file (`structure-learning join`); training never sets it (needs view "rectify", which
     # finds the scenes' rigid parts)
@@ -675,8 +675,8 @@ class Relational(nn.Module):
         through `other`'s weights: `projected` for rectified 2-D scenes, `spatial` for 3-D
         ones. A 3-D scene keeps the first weights only where it is `flat` [B] too (a planar
         mechanism seen in 3-D); a 2-D scene with a rigid part (`flat` None) gets the mean of
-        both sets' logits, never `SURE_MARGIN` below the first's own, but for crowded scenes (the edge list's, `uses_edge_list`), which
-        keep the first set's alone and so the cost of one network."""
+        both sets' logits, never `SURE_MARGIN` below the first's own, but crowded scenes (the
+        edge list's, `uses_edge_list`) keep the first set's alone: the cost of one network."""
         far = planar_excess(keypoints, mask) > PROJECTED_FROM
         if flat is not None:
             far = far | ~flat.to(far.device)

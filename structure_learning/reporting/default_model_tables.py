@@ -14,13 +14,12 @@ that model has no such output. A block lies between `<!-- generated:NAME -->` an
 
 from __future__ import annotations
 
-import argparse
 import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from structure_learning.reporting.docs_tables import replace_blocks
+from structure_learning.reporting.docs_tables import blocks_main
 
 ROOT = Path(__file__).resolve().parents[2]
 OUTPUTS = ROOT / "docs" / "results" / "default_model"
@@ -319,32 +318,16 @@ def blocks(folder: str | Path = OUTPUTS) -> dict[str, list[str]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m structure_learning.reporting.default_model_tables",
-        description=__doc__.split("\n")[0],
+    return blocks_main(
+        argv,
+        "structure_learning.reporting.default_model_tables",
+        __doc__,
+        OUTPUTS,
+        "bench outputs",
+        blocks,
+        (DOC,),
+        "`python -m structure_learning.reporting.default_model_tables --write`",
     )
-    parser.add_argument("outputs", nargs="?", default=str(OUTPUTS))
-    mode = parser.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--write", action="store_true", help="replace the blocks in the docs")
-    mode.add_argument("--check", action="store_true", help="exit 1 where a block is stale")
-    args = parser.parse_args(argv)
-    if not Path(args.outputs).is_dir():
-        print(f"error: {args.outputs} is not a folder of bench outputs", file=sys.stderr)
-        return 2
-    text, changed = replace_blocks(DOC.read_text(), blocks(args.outputs))
-    if args.write and changed:
-        DOC.write_text(text)
-    if args.check and changed:
-        print(
-            "stale generated blocks (run python -m "
-            "structure_learning.reporting.default_model_tables --write): "
-            + ", ".join(f"docs/results.md: {name}" for name in changed),
-            file=sys.stderr,
-        )
-        return 1
-    for name in changed:
-        print(f"wrote docs/results.md: {name}")
-    return 0
 
 
 if __name__ == "__main__":

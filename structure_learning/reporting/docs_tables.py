@@ -163,32 +163,54 @@ def replace_blocks(text: str, generated: dict[str, list[str]]) -> tuple[str, lis
     return text, changed
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m structure_learning.reporting.docs_tables",
-        description=__doc__.split("\n")[0],
-    )
-    parser.add_argument("records", nargs="?", default=str(RECORDS))
+def blocks_main(
+    argv: Sequence[str] | None,
+    module: str,
+    doc: str,
+    source: Path,
+    what: str,
+    make_blocks,
+    docs: Sequence[Path],
+    fix: str,
+) -> int:
+    """The command line of a generator of doc blocks: `python -m MODULE [SOURCE] --write |
+    --check`, SOURCE a folder (`what` names it in the error) that `make_blocks` reads; `fix`
+    is what the stale message tells to run."""
+    parser = argparse.ArgumentParser(prog=f"python -m {module}", description=doc.split("\n")[0])
+    parser.add_argument("source", nargs="?", default=str(source))
     mode = parser.add_mutually_exclusive_group(required=True)
     mode.add_argument("--write", action="store_true", help="replace the blocks in the docs")
     mode.add_argument("--check", action="store_true", help="exit 1 where a block is stale")
     args = parser.parse_args(argv)
-    if not Path(args.records).is_dir():
-        print(f"error: {args.records} is not a folder of run records", file=sys.stderr)
+    if not Path(args.source).is_dir():
+        print(f"error: {args.source} is not a folder of {what}", file=sys.stderr)
         return 2
-    generated = blocks(args.records)
+    generated = make_blocks(args.source)
     stale = []
-    for doc in DOCS:
-        text, changed = replace_blocks(doc.read_text(), generated)
+    for path in docs:
+        text, changed = replace_blocks(path.read_text(), generated)
         if args.write and changed:
-            doc.write_text(text)
-        stale += [f"{doc.relative_to(ROOT)}: {name}" for name in changed]
+            path.write_text(text)
+        stale += [f"{path.relative_to(ROOT)}: {name}" for name in changed]
     if args.check and stale:
-        print("stale generated blocks (run `make report`): " + ", ".join(stale), file=sys.stderr)
+        print(f"stale generated blocks (run {fix}): " + ", ".join(stale), file=sys.stderr)
         return 1
     for line in stale:
         print(f"wrote {line}")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return blocks_main(
+        argv,
+        "structure_learning.reporting.docs_tables",
+        __doc__,
+        RECORDS,
+        "run records",
+        blocks,
+        DOCS,
+        "`make report`",
+    )
 
 
 if __name__ == "__main__":
