@@ -130,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="join relational model files: planar scenes, projected 3-D, and 3-D input",
         description="Write one relational model file that reads 2-D scenes with a rigid part "
         "(a planar mechanism under any view) with PLANAR's and PROJECTED's weights together "
-        "(the mean of their logits; crowded scenes with PLANAR's alone) and the others (3-D "
+        "(the mean of their logits, never far below PLANAR's own; crowded scenes with PLANAR's alone) and the others (3-D "
         "motion through one camera) with PROJECTED's; 3-D scenes go to SPATIAL's when given, but a "
         "planar mechanism's (in one plane, with a rigid part), which go to PLANAR's; without "
         "SPATIAL.pt, PLANAR's read every 3-D scene.",
