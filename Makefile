@@ -8,7 +8,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 TORCH  ?= torch==2.13.0
 
-.PHONY: help install gl dataset dataset-extra default-model train sweep report robustness size demo test \
+.PHONY: help install gl dataset dataset-extra default-model default-model-outputs train sweep report robustness size demo test \
 	test-full lint bench clean
 
 help: ## list the targets, one line each
@@ -46,7 +46,7 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
 	  overwrite=true $(ARGS)
 
-default-model: install ## retrain the shipped relational.pt (about two hours on 2 cores)
+default-model: install ## retrain the shipped relational.pt (about three hours on 2 cores)
 	@# three trainings of one network, joined into one file (docs/models.md): the weights for
 	@# 2-D scenes with rigid parts (six planar files: fixed and sliding lengths, sliding links
 	@# of a second law, hinges driven by one sine each, the stiff chains); for 2-D scenes with
@@ -88,9 +88,11 @@ default-model: install ## retrain the shipped relational.pt (about two hours on 
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
 	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model_planar
+	@# the projected weights see three times the batches of the others (150 an epoch): with 50
+	@# their validation F1 was still rising at the last epoch
 	$(PY) train.py model=relational data.file=default_mix_projected.h5 data.split=unseen \
-	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=2 \
-	  hydra.run.dir=outputs/default_model_projected
+	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 \
+	  trainer.limit_train_batches=150 threads=2 hydra.run.dir=outputs/default_model_projected
 	$(PY) train.py model=relational data.file=default_mix_spatial.h5 data.split=unseen \
 	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model_spatial
@@ -145,6 +147,41 @@ test-full: install gl ## every test, slow ones included
 lint: install ## ruff check and format check
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+MODEL ?= structure_learning/pretrained/relational.pt
+TAG ?= shipped
+BVH ?= /work/shared/data/mocap/cmu_131_02.bvh
+default-model-outputs: install ## the outputs of docs/results/default_model/ for one packaged file (MODEL=, TAG=; about 6 min)
+	@# the commands of docs/results/default_model/README.md, two at a time, each into
+	@# STEM_$(TAG).txt; with TAG=shipped the figures of docs/results.md too. Then
+	@# python -m structure_learning.reporting.default_model_tables --write
+	@missing=""; for f in fixed dynamic spatial_fixed spatial_dynamic spatial_fixed_tilted_s3 \
+	  spatial_dynamic_tilted bodies_s7 humans_camera_s9 bodies_camera; do \
+	  [ -f data/$$f.h5 ] || missing="$$missing data/$$f.h5"; done; \
+	[ -f "$(BVH)" ] || missing="$$missing $(BVH) (BVH=)"; [ -f "$(MODEL)" ] || missing="$$missing $(MODEL)"; \
+	if [ -n "$$missing" ]; then echo "error: missing$$missing (their commands: docs/results/default_model/README.md)" >&2; exit 2; fi
+	@O=docs/results/default_model; M=$(MODEL); T=$(TAG); P="$(PY)"; W=$(BVH); \
+	fig() { [ "$$T" = shipped ] && echo "--figure $$1"; true; }; \
+	( set -e; $$P -m bench.mocap $$W --model $$M > $$O/mocap_$$T.txt; \
+	  $$P -m bench.structureless --model $$M > $$O/structureless_$$T.txt; \
+	  $$P -m bench.calibration --model $$M $$(fig docs/img/reliability_relational.png) > $$O/calibration_$$T.txt; \
+	  $$P -m bench.files data/fixed.h5 data/dynamic.h5 --noise 0 0.01 --episodes 125 --checkpoint $$M > $$O/files_$$T.txt; \
+	  $$P -m bench.views --data data/fixed.h5 --episodes 60 --tilts 0 30 60 --perspective 0 0.3 --noise 0 --checkpoint $$M > $$O/views_$$T.txt; \
+	  $$P -m bench.chains $$M > $$O/chains_$$T.txt; \
+	  $$P -m bench.views --episodes 125 --noise 0 0.01 0.03 --checkpoint $$M $$(fig docs/results/views/f1_against_tilt_fixed.png) > $$O/tilts_fixed_$$T.txt; \
+	  $$P -m bench.files data/spatial_fixed_tilted_s3.h5 data/spatial_dynamic_tilted.h5 --noise 0 0.01 --episodes 125 --checkpoint $$M > $$O/files_spatial_$$T.txt ) 2>/dev/null & a=$$!; \
+	( set -e; $$P -m bench.views --data data/dynamic.h5 --episodes 60 --tilts 0 30 60 --perspective 0 0.3 --noise 0.01 0.03 --checkpoint $$M > $$O/views_dynamic_$$T.txt; \
+	  $$P -m bench.files data/bodies_s7.h5 data/spatial_fixed.h5 data/spatial_dynamic.h5 --noise 0 0.01 0.03 --episodes 125 --checkpoint $$M > $$O/files_3d_$$T.txt; \
+	  $$P -m bench.files data/fixed.h5 data/dynamic.h5 --lift --noise 0 0.01 0.03 --episodes 125 --checkpoint $$M > $$O/files_lifted_$$T.txt; \
+	  $$P -m bench.views --data data/dynamic.h5 --episodes 125 --noise 0 0.01 0.03 --checkpoint $$M $$(fig docs/results/views/f1_against_tilt_dynamic.png) > $$O/tilts_dynamic_$$T.txt; \
+	  $$P -m bench.views --data data/spatial_fixed.h5 --episodes 125 --noise 0 0.01 0.03 --checkpoint $$M $$(fig docs/results/views/f1_against_tilt_spatial_fixed.png) > $$O/tilts_spatial_fixed_$$T.txt; \
+	  $$P -m bench.files data/humans_camera_s9.h5:all --noise 0 0.01 --episodes 150 --checkpoint $$M > $$O/files_humans_$$T.txt; \
+	  $$P -m bench.diagnostics.view_objective data/fixed.h5 data/dynamic.h5 data/spatial_fixed_tilted_s3.h5 data/spatial_dynamic_tilted.h5 data/bodies_camera.h5 --episodes 80 --f1 --checkpoint $$M > $$O/view_cue_$$T.txt; \
+	  for a in "--frames 100" "--frames 400" "--fps 60"; do echo "== python -m bench.mocap $$W $$a"; \
+	    $$P -m bench.mocap $$W $$a --model $$M; done > $$O/mocap_variants_$$T.txt ) 2>/dev/null & b=$$!; \
+	wait $$a; ra=$$?; wait $$b; rb=$$?; \
+	if [ $$ra -ne 0 ] || [ $$rb -ne 0 ]; then echo "error: a bench command failed (run it by hand to see why)" >&2; exit 1; fi; \
+	echo "wrote $$O/*_$$T.txt"
 
 bench: install ## the benchmarks with the arguments of the docs' figures, each output into reports/bench/ (long; not in test)
 	@# speed (side by side in one run), then the shipped model's evaluations; the dataset files

@@ -179,7 +179,7 @@ def _check_content(content, path: Path) -> PackagedModel:
 #: default_mix.h5 as mix_D.h5, its projected run default_mix_projected.h5 as mix_E.h5; the
 #: files of 2026-12-24 keep those planar weights (and their record): the second and third
 #: entries beside projected weights whose run read default_mix_projected.h5 as
-#: default_mix_projected2.h5 (the third with spatial weights too), the last two beside
+#: default_mix_projected2.h5 (the third with spatial weights too), the last three beside
 #: projected and spatial weights whose runs read the recipe's own names (the last: the shipped).
 RECORDED_NAMES = {
     "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
@@ -198,6 +198,9 @@ RECORDED_NAMES = {
         "mix_D.h5": "default_mix.h5",
     },
     "3907ae713d2a5bae9de84d7bd99676bffe02795c1fb651745fb52e908dd58d38": {
+        "mix_D.h5": "default_mix.h5",
+    },
+    "149bb14326ec2c7ba20d3a1725dad68a15f0bd182ff574a918cfaa31a36d1745": {
         "mix_D.h5": "default_mix.h5",
     },
 }

@@ -1,14 +1,16 @@
 """The tables of docs/results.md, "The shipped default model", generated from the bench outputs
 in docs/results/default_model/ (`STEM_TAG.txt`: what one bench command printed for one model;
-the commands and tags are in that folder's README.md).
+the commands and tags are in that folder's README.md), and the listing of the packaged files
+in docs/models.md (what `structure-learning models` prints).
 
     python -m structure_learning.reporting.default_model_tables --write   # into the docs
     python -m structure_learning.reporting.default_model_tables --check   # exit 1 if stale
 
 Each table has one column per model (`COLUMNS`: tag and heading) and one row per measurement;
-a cell reads one output file (`files_*`: the table rows of `python -m bench.files`; `views_*`:
-those of `python -m bench.views`; the others: their `name=value` figures) and is "-" where
-that model has no such output. A block lies between `<!-- generated:NAME -->` and
+a cell reads one output file (`files_*`: the table rows of `python -m bench.files`; `views_*`
+and `tilts_*`: those of `python -m bench.views`; the others: their `name=value` figures) and
+is "-" where that model has no such output. The camera-views table (`TILTS`) has one row per
+file, of the shipped model only. A block lies between `<!-- generated:NAME -->` and
 `<!-- /generated:NAME -->` as in `docs_tables`.
 """
 
@@ -24,11 +26,13 @@ from structure_learning.reporting.docs_tables import blocks_main
 ROOT = Path(__file__).resolve().parents[2]
 OUTPUTS = ROOT / "docs" / "results" / "default_model"
 DOC = ROOT / "docs" / "results.md"
+#: docs/models.md holds the listing of `structure-learning models` (the packaged files' cards)
+MODELS_DOC = ROOT / "docs" / "models.md"
 #: (tag of the output files, column heading)
 COLUMNS = (
     ("before", "before (2026-12-18)"),
     ("previous", "previous (317ff11)"),
-    ("one_set", "one set per 2-D scene (a105c97)"),
+    ("short_e", "E of 500 batches (5b7ac97)"),
     ("shipped", "shipped"),
 )
 MISSING = "-"
@@ -312,9 +316,50 @@ def table_md(first: str, rows: list[tuple[str, Cell]], out: Outputs) -> list[str
     return lines
 
 
+#: (stem of the shipped file's output, what it reads) of the camera-views table: `bench.views`
+#: on each file at tilts 0-60 deg, perspectives 0 and 0.3, noise 0, 1 and 3 % (with its figure)
+TILTS = (
+    ("tilts_fixed", "`fixed.h5` (planar)"),
+    ("tilts_dynamic", "`dynamic.h5` (planar, sliding links)"),
+    ("tilts_spatial_fixed", "`spatial_fixed.h5` (3-D arms through one camera)"),
+)
+TILT_NOISES = (0.0, 0.01, 0.03)
+
+
+def tilts_md(out: Outputs, tag: str = "shipped") -> list[str]:
+    """One row per file of the shipped model's `bench.views` outputs: its lowest F1 with and
+    without the rectification, the time ratio and the lowest rectified F1 at each noise."""
+    lines = [
+        "| file | `f1_rectify_min` | `f1_plane_min` | `time_ratio` | rectified F1, noise "
+        + " / ".join(f"{100 * n:g}" for n in TILT_NOISES)
+        + " %, lowest over tilts and perspectives |",
+        "|---|---|---|---|---|",
+    ]
+    for stem, label in TILTS:
+        fig = out.figures(stem, tag) or {}
+        low = views_cell(stem, TILT_NOISES)(out, tag) or MISSING
+        values = [fig.get(k, MISSING) for k in ("f1_rectify_min", "f1_plane_min", "time_ratio")]
+        lines.append("| " + " | ".join([label, *values, low]) + " |")
+    return lines
+
+
+def models_listing() -> list[str]:
+    """What `structure-learning models` prints for the packaged files, as a code block."""
+    import contextlib
+    import io
+
+    from structure_learning.inference.cli import main as cli_main
+
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        cli_main(["models"])
+    return ["```", *text.getvalue().rstrip("\n").splitlines(), "```"]
+
+
 def blocks(folder: str | Path = OUTPUTS) -> dict[str, list[str]]:
     out = Outputs(folder)
-    return {name: table_md(first, rows, out) for name, (first, rows) in TABLES.items()}
+    tables = {name: table_md(first, rows, out) for name, (first, rows) in TABLES.items()}
+    return {**tables, "default-model-tilts": tilts_md(out), "models-listing": models_listing()}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -325,7 +370,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         OUTPUTS,
         "bench outputs",
         blocks,
-        (DOC,),
+        (DOC, MODELS_DOC),
         "`python -m structure_learning.reporting.default_model_tables --write`",
     )
 

@@ -6,12 +6,14 @@ from structure_learning.reporting import default_model_tables as T
 
 
 def test_the_docs_tables_are_the_bench_outputs():
-    """Fails when a table differs from what docs/results/default_model/ gives: run
+    """Fails when a table differs from what docs/results/default_model/ gives, or the listing
+    in docs/models.md from what `structure-learning models` prints: run
     `python -m structure_learning.reporting.default_model_tables --write`."""
     assert T.main(["--check"]) == 0
     text = T.DOC.read_text()
-    for name in T.TABLES:
+    for name in [*T.TABLES, "default-model-tilts"]:
         assert f"<!-- generated:{name} -->" in text, name
+    assert "<!-- generated:models-listing -->" in T.MODELS_DOC.read_text()
 
 
 def test_cells_read_each_bench_format_and_a_missing_output_is_a_dash(tmp_path):
@@ -48,6 +50,20 @@ def test_cells_read_each_bench_format_and_a_missing_output_is_a_dash(tmp_path):
     assert T.views_cell("views", (0.0,))(out, "shipped") == "0.9901"
     assert T.structureless_cell("random_walks")(out, "shipped") == "1.5 / 0"
     assert T.mocap_cell("front")(out, "shipped") == "0.800 / 0.700 (0.900 / 0.750)"
+    (tmp_path / "tilts_dynamic_shipped.txt").write_text(
+        " noise  persp  tilt  rectify    plane\n"
+        " 0.000   0.00     0   0.9990   0.9983\n"
+        " 0.010   0.30    60   0.9804   0.7431\n"
+        " 0.030   0.30    60   0.9494   0.7431\n"
+        " 0.030   0.00    30   0.9600   0.8000\n"
+        "f1_rectify_min=0.9494\nf1_plane_min=0.7431\ntime_ratio=1.55\n"
+    )
+    rows = T.tilts_md(out)
+    assert (
+        rows[3]
+        == "| `dynamic.h5` (planar, sliding links) | 0.9494 | 0.7431 | 1.55 | 0.9990 / 0.9804 / 0.9494 |"
+    )
+    assert rows[2].endswith("| - | - | - | - |")
     lines = T.table_md("x", [("fixed", T.files_cell("files", "fixed.h5", (0.0,)))], out)
     assert lines[-1] == "| fixed | - | - | - | 0.9992 |"
     assert T.main([str(tmp_path / "nowhere"), "--check"]) == 2
