@@ -46,7 +46,7 @@ DISTANCE_SCALES = ("pair", "local", "scene")
 AGGREGATIONS = ("gated", "mean")
 VIEWS = ("plane", "rectify")
 SUM_SCALE = 4.0  # gated sums are divided by this: about the number of partners a keypoint has
-FEATURE_SCALE = 4.0
+FEATURE_SCALE = 4.0  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
 # Inference on large scenes (`Relational.edge_logits`): from SPARSE_FROM keypoints on, each
 # keypoint's CANDIDATES nearest partners (mean distance) are the only pairs that can be linked;
 # both chosen by bench/scale.py and bench/sparse_check.py (docs/models.md, "Crowded scenes")
@@ -58,7 +58,7 @@ CANDIDATES = 16
 # second says, while the second still overrules the first's weak links (about 0-4 between
 # independent rigid bars)
 SURE_MARGIN = 4.0
-NOT_LINKED = -1.0e4  # the logit of a pair off the candidate edges: probability 0 in float32  # the log-scaled evidence spans about [-12, 2]; bring it near unit size
+NOT_LINKED = -1.0e4  # the logit of a pair off the candidate edges: probability 0 in float32
 
 
 @dataclass

@@ -316,8 +316,8 @@ def table_md(first: str, rows: list[tuple[str, Cell]], out: Outputs) -> list[str
     return lines
 
 
-#: (stem of the shipped file's output, what it reads) of the camera-views table: `bench.views`
-#: on each file at tilts 0-60 deg, perspectives 0 and 0.3, noise 0, 1 and 3 % (with its figure)
+#: (stem of the shipped file's output, row label) of the camera-views table: `bench.views` on
+#: each file at tilts 0-60 deg, perspectives 0 and 0.3, noise 0, 1 and 3 % (with its figure)
 TILTS = (
     ("tilts_fixed", "`fixed.h5` (planar)"),
     ("tilts_dynamic", "`dynamic.h5` (planar, sliding links)"),
