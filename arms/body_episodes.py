@@ -35,6 +35,7 @@ class BodySettings:
     sizes: tuple[tuple[str, tuple[float, float]], ...] = tuple(DEFAULT_SIZES.items())
     proportions: float = 0.1  # every segment length times 1 +- this
     reach_probability: float = 0.5  # a person's hand reaches for targets in this share
+    still_girdle: float = 0.0  # a person's collar bones keep still in this share
     min_joint_range: float = 0.15  # rad; every ball and hinge turns at least this much
     motion_scale: float = 1.0  # of the joints' periodic amplitudes (arms.body_motion)
     min_speed: float = 0.25  # leg lengths per second: the root's distance from start to end
@@ -65,11 +66,15 @@ class BodyRun:
     turn: float  # rad, range of the root's heading
     ik_error: float  # m, largest distance of a reaching wrist from its target
 
+    def least_range(self) -> float:
+        """The least range of a joint meant to move (those held still by design left out)."""
+        return min(r for name, r in self.joint_range.items() if name not in self.motion.still)
+
     def ok(self, st: BodySettings) -> bool:
         seconds = st.T / st.fps
         leg = self.plan.leg_length
         return (
-            min(self.joint_range.values()) >= st.min_joint_range
+            self.least_range() >= st.min_joint_range
             and self.travel >= st.min_speed * leg * seconds
             and self.turn >= st.min_turn_rate * seconds
             # nothing sinks into the ground (a tree's long tail or low knee can)
@@ -113,9 +118,17 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
     """Draw a body and its motion from `rng` and pose it over the episode."""
     plan = draw_plan(family, sub, rng, st.size(family), st.proportions)
     start = rng.uniform(-0.2, 0.2, size=2)
-    # the reach is the motion's last draw: a run without it differs in the reaching arm only
+    # the reach, then the still girdle, are the motion's last draws: a run without them differs
+    # in the arms only
     motion = draw_motion(
-        plan, rng, st.T, st.fps, st.motion_scale, st.start_yaw, st.reach_probability
+        plan,
+        rng,
+        st.T,
+        st.fps,
+        st.motion_scale,
+        st.start_yaw,
+        st.reach_probability,
+        st.still_girdle,
     )
     m = compile_body(plan)
     d = mujoco.MjData(m)
@@ -211,7 +224,7 @@ def _episode(task: Task, run: BodyRun, st: BodySettings, attempts: int) -> Episo
         n_links=len(plan.edges),
         ik_error=run.ik_error,
         loop_residual=0.0,
-        joint_range_min=min(run.joint_range.values()),
+        joint_range_min=run.least_range(),
         attempts=attempts,
         keypoints_world=None if view is None else world,
         camera=view,

@@ -58,6 +58,9 @@ class BodyMotion:
     gait_hz: float
     gait: str
     reach: tuple[str, np.ndarray] | None = None
+    #: segments held at one pose by design (a shoulder girdle that keeps still), which the
+    #: generator's least joint range does not ask to turn
+    still: tuple[str, ...] = ()
 
 
 # --------------------------------------------------------------------------------------------
@@ -224,12 +227,16 @@ def draw_motion(
     scale: float = 1.0,
     start_yaw: float | None = None,
     reach_probability: float = 0.0,
+    still_girdle: float = 0.0,
 ) -> BodyMotion:
     """The joint signals of one episode of `plan`, from `rng`.
 
     `scale` multiplies every periodic amplitude of the joints and of the root's sway (the same
     draws); the reach (a person's arm, with probability `reach_probability`) is drawn last, so
-    the rest of the motion is that of the same seed without it."""
+    the rest of the motion is that of the same seed without it. With probability `still_girdle`
+    (drawn after the reach, and not at all when 0) the collar bones keep their first pose for
+    the whole episode, as in motion-capture skeletons whose clavicles barely turn: the shoulders
+    and the thorax then move as one rigid part, and the neck against it."""
     t = np.arange(T) / fps
     hz = rng.uniform(*GAIT_SPEED) * math.sqrt(G / plan.leg_length) / (2 * math.pi)
     phase0 = rng.uniform(0, 2 * math.pi)
@@ -327,4 +334,10 @@ def draw_motion(
         targets = _reach_targets(rng, T, l1 + l2, side)
         angles[upper], angles[fore] = reach_ik(targets, l1, l2, side)
         reach = (side_name, targets)
-    return BodyMotion(angles, root, yaw, stance, hz, gait, reach)
+    still: tuple[str, ...] = ()
+    collars = [s.name for s in plan.segments if s.role == "collar"]
+    if collars and still_girdle > 0 and rng.random() < still_girdle:
+        for name in collars:
+            angles[name] = np.repeat(angles[name][:1], T, axis=0)
+        still = tuple(collars)
+    return BodyMotion(angles, root, yaw, stance, hz, gait, reach, still)

@@ -22,3 +22,6 @@ sizes:  # m, uniform: a person's height, an animal's shoulder height, a tree's l
   tree: [0.3, 1.2]
 proportions: 0.1  # every segment length times 1 +- this (both sides alike)
 reach_probability: 0.5  # share of people whose hand reaches for targets (inverse kinematics)
+# share of people whose collar bones keep one pose (shoulders and thorax one rigid part, as in
+# motion-capture skeletons whose clavicles barely turn); 0: every girdle moves with the arms
+still_girdle: 0.0

@@ -229,6 +229,11 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
                 files_cell("files_humans", "humans_camera_s9.h5", (0.0, 0.01), 3),
             ),
             (
+                "the same people with a shoulder girdle that keeps still "
+                "(`humans_still_camera_s9.h5`, 0 / 1 %)",
+                files_cell("files_humans", "humans_still_camera_s9.h5", (0.0, 0.01), 3),
+            ),
+            (
                 "`fixed.h5` as 3-D keypoints",
                 files_cell("files_lifted", "fixed.h5", (0.0, 0.01, 0.03)),
             ),

@@ -224,6 +224,29 @@ def test_a_reaching_hand_reaches_its_targets():
     assert not np.allclose(run.keypoints, ref.keypoints)
 
 
+def test_a_still_girdle_keeps_the_shoulders_rigid_on_the_thorax():
+    still = BodySettings(still_girdle=1.0, reach_probability=0.0)
+    moving = BodySettings(reach_probability=0.0)
+    run, attempts = accepted_run("human", "toes", 3, still)
+    ref, ref_attempts = accepted_run("human", "toes", 3, moving)
+    assert attempts == ref_attempts == 1
+    assert run.motion.still == ("collar_l", "collar_r") and ref.motion.still == ()
+    # a joint held still by design passes the least-range check; the others still must turn
+    assert run.joint_range["collar_l"] == 0.0 and run.least_range() >= still.min_joint_range
+    k = {name: i for i, name in enumerate(run.plan.keypoints)}
+
+    def spread(r, a, b):  # coefficient of variation of a pair's 3-D distance
+        d = np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
+        return d.std() / d.mean()
+
+    assert spread(run, "shoulder_l", "shoulder_r") < 1e-9
+    assert spread(ref, "shoulder_l", "shoulder_r") > 1e-3
+    assert spread(run, "neck", "shoulder_l") > 1e-3  # the neck still turns against the girdle
+    # the draw comes after every other one: the legs move as without it
+    legs = [i for name, i in k.items() if name.startswith(("hip", "knee", "ankle", "toe"))]
+    np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
+
+
 def test_quaternions_from_matrices():
     rng = np.random.default_rng(0)
     q = rng.normal(size=(50, 4))
@@ -321,6 +344,7 @@ BAD = [
     (["dataset.sizes.human=[2.0,1.5]"], "dataset.sizes.human"),
     (["+dataset.sizes.dog=[1,2]"], "dataset.sizes.dog"),
     (["dataset.reach_probability=1.5"], "reach_probability"),
+    (["dataset.still_girdle=-0.1"], "still_girdle"),
     (["dataset.proportions=0.7"], "proportions"),
     (["dataset.unseen_test_families=[dog]"], "unseen_test_families"),
 ]
