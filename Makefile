@@ -8,7 +8,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 TORCH  ?= torch==2.13.0
 
-.PHONY: help install gl dataset dataset-extra default-model default-model-outputs train sweep report robustness size demo test \
+.PHONY: help install gl dataset dataset-extra default-model default-model-outputs train sweep ablation report robustness size demo test \
 	test-full lint bench clean
 
 help: ## list the targets, one line each
@@ -119,6 +119,10 @@ sweep: install ## Tables 5.1-5.3: 22 cells x SEEDS (default range(10)), JOBS sid
 	  $(PY) train.py -m experiment=$$t seed='$(or $(SEEDS),range(10))' records=$(RECORDS) \
 	    hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(ARGS) || exit 1; \
 	done
+
+ablation: install ## the ablation of docs/results.md: its runs not yet recorded (JOBS side by side), then its table
+	$(PY) -m structure_learning.reporting.ablation --run --jobs $(JOBS)
+	$(PY) -m structure_learning.reporting.ablation --write
 
 report: install ## the docs' thesis tables from the run records, and reports/ (tables, figures)
 	$(PY) -m structure_learning.reporting.docs_tables $(RECORDS) --write
