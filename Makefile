@@ -46,7 +46,7 @@ dataset-extra: install ## evaluation sets: 6-12-link chains, 3- and 4-arm scenes
 	$(PY) -m arms dataset=fixed free_base=true out=data/fixed_free.h5 workers=0 \
 	  overwrite=true $(ARGS)
 
-default-model: install ## retrain the shipped relational.pt (about three hours on 2 cores)
+default-model: install ## retrain the shipped relational.pt (about four hours on 2 cores)
 	@# three trainings of one network, joined into one file (docs/models.md): the weights for
 	@# 2-D scenes with rigid parts (six planar files: fixed and sliding lengths, sliding links
 	@# of a second law, hinges driven by one sine each, the stiff chains); for 2-D scenes with
@@ -88,14 +88,14 @@ default-model: install ## retrain the shipped relational.pt (about three hours o
 	$(PY) train.py model=relational data.file=default_mix.h5 data.split=unseen augment.noise=0.05 \
 	  augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
 	  hydra.run.dir=outputs/default_model_planar
-	@# the projected weights see three times the batches of the others (150 an epoch): with 50
-	@# their validation F1 was still rising at the last epoch
+	@# the projected and spatial weights see three times the planar weights' batches (150 an
+	@# epoch): with 50 their validation F1 was still rising at the last epoch
 	$(PY) train.py model=relational data.file=default_mix_projected.h5 data.split=unseen \
 	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 \
 	  trainer.limit_train_batches=150 threads=2 hydra.run.dir=outputs/default_model_projected
 	$(PY) train.py model=relational data.file=default_mix_spatial.h5 data.split=unseen \
-	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 threads=1 \
-	  hydra.run.dir=outputs/default_model_spatial
+	  augment.noise=0.05 augment.merge=0.5 seed=0 trainer=quick trainer.max_epochs=10 \
+	  trainer.limit_train_batches=150 threads=2 hydra.run.dir=outputs/default_model_spatial
 	$(VENV)/bin/structure-learning export outputs/default_model_planar \
 	  --out outputs/default_model_planar/planar.pt
 	$(VENV)/bin/structure-learning export outputs/default_model_projected \

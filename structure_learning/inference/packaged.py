@@ -203,6 +203,9 @@ RECORDED_NAMES = {
     "149bb14326ec2c7ba20d3a1725dad68a15f0bd182ff574a918cfaa31a36d1745": {
         "mix_D.h5": "default_mix.h5",
     },
+    "fbec472e46039ab720c2b5e6e4a685e33f11bdfe8966f6e440e198260e40299b": {
+        "mix_D.h5": "default_mix.h5",
+    },
 }
 
 

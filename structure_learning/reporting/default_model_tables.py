@@ -31,8 +31,8 @@ MODELS_DOC = ROOT / "docs" / "models.md"
 #: (tag of the output files, column heading)
 COLUMNS = (
     ("before", "before (2026-12-18)"),
-    ("previous", "previous (317ff11)"),
-    ("short_e", "E of 500 batches (5b7ac97)"),
+    ("short_e", "E and F of 500 batches (5b7ac97)"),
+    ("short_f", "F of 500 batches (f32a500)"),
     ("shipped", "shipped"),
 )
 MISSING = "-"
