@@ -25,7 +25,7 @@ from pathlib import Path
 
 from structure_learning.reporting.cells import Cell, Stat, group_runs
 from structure_learning.reporting.docs_tables import RECORDS as THESIS_RECORDS
-from structure_learning.reporting.docs_tables import ROOT, blocks_main
+from structure_learning.reporting.docs_tables import ROOT, blocks_main, percent
 from structure_learning.training.runs import find_runs
 
 RECORDS = ROOT / "docs" / "results" / "ablation"
@@ -114,8 +114,7 @@ def table_md(records: str | Path = RECORDS) -> list[str]:
         shown, deltas = [], []
         for kin in KINEMATICS:
             s = f1[kin]
-            shown.append("not run yet" if s.mean is None else
-                         f"{100 * s.mean:.2f}" + ("" if s.std is None else f" ± {100 * s.std:.2f}"))  # fmt: skip
+            shown.append(percent(s))
             before = previous.get(kin)
             if s.mean is not None and before is not None and before.mean is not None:
                 deltas.append(f"{100 * (s.mean - before.mean):+.2f}")

@@ -100,7 +100,7 @@ def rows(records: str | Path = RECORDS) -> list[Row]:
     return out
 
 
-def _pct(stat: Stat) -> str:
+def percent(stat: Stat) -> str:
     if stat.mean is None:
         return "not run yet"
     return f"{100 * stat.mean:.2f}" + ("" if stat.std is None else f" ± {100 * stat.std:.2f}")
@@ -120,7 +120,7 @@ def cells_md(all_rows: Sequence[Row]) -> list[str]:
         fp = r.cell.stat("inter_structure_fp_rate") if r.cell else None
         if fp is not None and fp.mean is not None:  # Table 5.3: false links between the arms
             model += f" (inter-structure FP {100 * fp.mean:.2f} %)"
-        cells = [r.table, model, r.kinematics, str(f1.n), _pct(f1), f"{r.thesis:.2f}", delta]
+        cells = [r.table, model, r.kinematics, str(f1.n), percent(f1), f"{r.thesis:.2f}", delta]
         cells += [lowest, met, "–" if time_s is None else f"{time_s:.0f}"]
         cells += [r.cell.trainer if r.cell else "–", f"`{r.config_id[:6]}`"]
         lines.append("| " + " | ".join(cells) + " |")
