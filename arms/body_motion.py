@@ -37,6 +37,16 @@ FLEX = {
     "quadruped": ((0.0, 0.1), (0.3, 0.6)),
     "tree": ((0.0, 0.15), (0.3, 0.8)),
 }
+#: big moves (`draw_motion`'s `big_moves`), poses a person's limbs pass through beside the
+#: gait (knees lifted, arms raised forward or sideways, the trunk bowed: hopping, dancing,
+#: exercise): the ranges (rad) of a hip's or shoulder's flexion and abduction, of the trunk's
+#: forward bend at each of its balls, and of the extra bend of knee (times the hip's flexion)
+#: and elbow (rad)
+BIG_MOVES = {"leg": ((-0.2, 1.6), (0.0, 0.6)), "arm": ((-0.5, 2.6), (0.0, 2.2))}
+BIG_BOW = (-0.1, 0.4)
+BIG_BEND = {"leg": (0.6, 1.4), "arm": (0.0, 1.4)}
+#: the most a knee or elbow bends with big moves (rad)
+MAX_BEND = 2.4
 #: the elbow's preferred direction in a reaching arm (chest frame, y toward the arm's side)
 ELBOW_OUT = np.array([-0.2, 0.5, -1.0])
 
@@ -61,6 +71,8 @@ class BodyMotion:
     #: segments held at one pose by design (a shoulder girdle that keeps still), which the
     #: generator's least joint range does not ask to turn
     still: tuple[str, ...] = ()
+    #: whether the limbs pass through big poses beside the gait (`draw_motion`'s `big_moves`)
+    big: bool = False
 
 
 # --------------------------------------------------------------------------------------------
@@ -161,10 +173,29 @@ def reach_ik(targets: np.ndarray, upper: float, fore: float, side: float):
     return quat_from_matrix(R), angle
 
 
+def keyframes(rng: np.random.Generator, T: int, way: np.ndarray) -> np.ndarray:
+    """A path [T, D] through the poses `way` [n, D] in turn: knots at random times, each move
+    minimum-jerk after a pause of 0-40 % of its span at the pose before."""
+    n = len(way)
+    knots = np.r_[0.0, np.cumsum(rng.dirichlet(np.ones(n - 1)))] * (T - 1)
+    hold = rng.uniform(0.0, 0.4, size=n - 1)
+    t = np.arange(T, dtype=float)
+    path = np.empty((T, way.shape[1]))
+    for k in range(n - 1):
+        a, b = knots[k], knots[k + 1]
+        start = a + hold[k] * (b - a)
+        s = np.clip((t - start) / max(b - start, 1e-9), 0.0, 1.0)
+        s = s**3 * (10 - 15 * s + 6 * s**2)  # minimum jerk
+        inside = (t >= a) & (t <= b) if k < n - 2 else t >= a
+        path[inside] = way[k] + s[inside, None] * (way[k + 1] - way[k])
+    return path
+
+
 def _reach_targets(rng: np.random.Generator, T: int, arm: float, side: float) -> np.ndarray:
     """A wrist path [T, 3] from the shoulder: 2-4 targets in front and to the arm's side,
     near and far in turn (40-65 % and 75-93 % of the arm's length), reached one after the
-    other by minimum-jerk moves in spherical coordinates, each with a pause at its target."""
+    other by minimum-jerk moves in spherical coordinates, each with a pause at its target
+    (`keyframes`)."""
     n = int(rng.integers(2, 5))
     near = rng.random() < 0.5
     rho = np.array(
@@ -174,17 +205,7 @@ def _reach_targets(rng: np.random.Generator, T: int, arm: float, side: float) ->
     az = side * rng.uniform(-0.2, 1.3, size=n)
     el = rng.uniform(-0.7, 0.9, size=n)
     way = np.column_stack([rho, az, el])
-    knots = np.r_[0.0, np.cumsum(rng.dirichlet(np.ones(n - 1)))] * (T - 1)
-    hold = rng.uniform(0.0, 0.4, size=n - 1)
-    t = np.arange(T, dtype=float)
-    path = np.empty((T, 3))
-    for k in range(n - 1):
-        a, b = knots[k], knots[k + 1]
-        start = a + hold[k] * (b - a)
-        s = np.clip((t - start) / max(b - start, 1e-9), 0.0, 1.0)
-        s = s**3 * (10 - 15 * s + 6 * s**2)  # minimum jerk
-        inside = (t >= a) & (t <= b) if k < n - 2 else t >= a
-        path[inside] = way[k] + s[inside, None] * (way[k + 1] - way[k])
+    path = keyframes(rng, T, way)
     r, azi, ele = path.T
     return np.column_stack([r * np.cos(ele) * np.cos(azi), r * np.cos(ele) * np.sin(azi),
                             r * np.sin(ele)])  # fmt: skip
@@ -228,6 +249,7 @@ def draw_motion(
     start_yaw: float | None = None,
     reach_probability: float = 0.0,
     still_girdle: float = 0.0,
+    big_moves: float = 0.0,
 ) -> BodyMotion:
     """The joint signals of one episode of `plan`, from `rng`.
 
@@ -236,7 +258,9 @@ def draw_motion(
     the rest of the motion is that of the same seed without it. With probability `still_girdle`
     (drawn after the reach, and not at all when 0) the collar bones keep their first pose for
     the whole episode, as in motion-capture skeletons whose clavicles barely turn: the shoulders
-    and the thorax then move as one rigid part, and the neck against it."""
+    and the thorax then move as one rigid part, and the neck against it. With probability
+    `big_moves` (a person's; drawn last, and not at all when 0) the limbs and trunk also pass
+    through big poses (`big_poses`)."""
     t = np.arange(T) / fps
     hz = rng.uniform(*GAIT_SPEED) * math.sqrt(G / plan.leg_length) / (2 * math.pi)
     phase0 = rng.uniform(0, 2 * math.pi)
@@ -340,4 +364,46 @@ def draw_motion(
         for name in collars:
             angles[name] = np.repeat(angles[name][:1], T, axis=0)
         still = tuple(collars)
-    return BodyMotion(angles, root, yaw, stance, hz, gait, reach, still)
+    big = plan.family == "human" and big_moves > 0 and rng.random() < big_moves
+    if big:
+        reaching = set(plan.reach[reach[0]][:2]) if reach is not None else set()
+        big_poses(plan, rng, T, angles, skip=reaching)
+    return BodyMotion(angles, root, yaw, stance, hz, gait, reach, still, big)
+
+
+def big_poses(plan: BodyPlan, rng: np.random.Generator, T: int, angles: dict, skip=()) -> None:
+    """Turn `angles` (segment -> hinge angle [T] or ball quaternion [T, 4], as `draw_motion`
+    draws them) through big poses beside the gait, in place: each hip and shoulder through 2-5
+    poses of flexion and abduction (`BIG_MOVES`, `keyframes`), its knee bending with the hip's
+    flexion and its elbow by poses of its own (`BIG_BEND`, at most `MAX_BEND`), each trunk ball
+    bowed by poses of `BIG_BOW`. Segments in `skip` (a reaching arm's) keep their angles."""
+    for s in plan.segments:
+        if s.name in skip or s.joint == "free":
+            continue
+        if s.role == "trunk" and s.joint == "ball":
+            bow = keyframes(rng, T, rng.uniform(*BIG_BOW, size=(int(rng.integers(2, 6)), 1)))
+            angles[s.name] = quat_mul(ball(bow[:, 0], np.zeros(T), np.zeros(T)), angles[s.name])
+        if s.level != 0 or s.role not in BIG_MOVES or s.joint != "ball":
+            continue
+        side = 1.0 if "l" in s.limb else -1.0
+        (flex_lo, flex_hi), (abd_lo, abd_hi) = BIG_MOVES[s.role]
+        n = int(rng.integers(2, 6))
+        way = np.column_stack([rng.uniform(flex_lo, flex_hi, n), rng.uniform(abd_lo, abd_hi, n)])
+        flex, abduct = keyframes(rng, T, way).T
+        angles[s.name] = quat_mul(ball(-flex, side * abduct, np.zeros(T)), angles[s.name])
+        child = next(
+            (
+                c
+                for c in plan.segments
+                if c.parent == s.name and c.level == 1 and c.name not in skip
+            ),
+            None,
+        )
+        if child is None or child.joint != "hinge":
+            continue
+        lo, hi = BIG_BEND[s.role]
+        if s.role == "leg":  # a knee lifted high bends
+            bend = rng.uniform(lo, hi) * np.maximum(flex, 0.0)
+        else:
+            bend = keyframes(rng, T, rng.uniform(lo, hi, size=(int(rng.integers(2, 6)), 1)))[:, 0]
+        angles[child.name] = np.minimum(angles[child.name] + bend, MAX_BEND)

@@ -210,6 +210,9 @@ def _validate_bodies(cfg) -> None:
     still = float(ds.get("still_girdle", 0.0))
     if not 0 <= still <= 1:
         raise UserError(f"dataset.still_girdle={still}: use a probability in [0, 1]")
+    big = float(ds.get("big_moves", 0.0))
+    if not 0 <= big <= 1:
+        raise UserError(f"dataset.big_moves={big}: use a probability in [0, 1]")
 
 
 def _body_sizes(cfg) -> tuple[tuple[str, tuple[float, float]], ...]:
@@ -243,6 +246,7 @@ def body_settings(cfg) -> body_episodes.BodySettings:
         proportions=float(ds.get("proportions", 0.1)),
         reach_probability=float(ds.get("reach_probability", 0.5)),
         still_girdle=float(ds.get("still_girdle", 0.0)),
+        big_moves=float(ds.get("big_moves", 0.0)),
         min_joint_range=float(cfg["min_joint_range"]),
         motion_scale=float(cfg.get("motion_scale", 1.0)),
         start_yaw=None if cfg.get("start_yaw") is None else float(cfg["start_yaw"]),

@@ -1,7 +1,8 @@
 """The default model on human motion capture: BVH files through forward kinematics, scored
 against the skeleton a pose tracker would give, in 3-D and in camera views.
 
-    python -m bench.mocap FILE.bvh [FILE.bvh ...] [--clips 3] [--frames 200] [--fps 30]
+    python -m bench.mocap [FILE.bvh ...] [--people N [--people-seed 0] [--big-moves 0]]
+                          [--clips 3] [--frames 200] [--fps 30]
                           [--noise 0.01] [--rigid-cv 0.01] [--model NAME | FILE.pt]
                           [--threshold 0.5] [--facing subject|bvh] [--up auto|x|y|z|-x|-y|-z]
                           [--threads 1] [--json OUT.json]
@@ -41,8 +42,15 @@ coefficient of variation of their 3-D distance over the clip below `--rigid-cv`,
 joints and the rigid non-links. `--json` writes every number, per clip and view, with the
 probabilities.
 
-Bad input (a missing file, not a BVH, no tracker joints in it, an unknown model): one line on
-stderr, exit 2.
+`--people N` adds N people drawn by the bodies generator (`python -m arms dataset=bodies`'s
+people, `arms.body_episodes.accepted_run` of seed [`--people-seed`, i], `--frames` frames at
+`--fps`, half of them with a spine keypoint, half with toes; `--big-moves` the share whose limbs
+pass through big poses) as one clip each, scored in the same views against their own skeletons:
+the walk's views on many bodies of the kind, whose errors one clip cannot rank. Their wrong
+pairs are listed as `people/a-b`.
+
+Bad input (a missing file, not a BVH, no tracker joints in it, an unknown model, neither files
+nor people): one line on stderr, exit 2.
 """
 
 from __future__ import annotations
@@ -562,6 +570,33 @@ def prepare_file(path, args) -> dict:
     }
 
 
+def generated_people(n: int, seed: int, frames: int, fps: float, big_moves: float) -> list[dict]:
+    """`n` people of the bodies generator as `prepare_file` entries of one clip each."""
+    from arms.body_episodes import BodySettings, accepted_run
+
+    st = BodySettings(T=frames, fps=fps, big_moves=big_moves)
+    out = []
+    for i in range(n):
+        sub = ("spine", "toes")[i % 2]
+        body, _ = accepted_run("human", sub, [seed, i], st)
+        names = list(body.plan.keypoints)
+        out.append(
+            {
+                "path": f"generated person {i} (seed {seed}, {sub})",
+                "stem": "people",
+                "joints": {k: j for j, k in enumerate(names)},
+                "names": {k: k for k in names},
+                "dropped": [],
+                "links": [(int(a), int(b)) for a, b in body.plan.edges],
+                "starts": [0],
+                "clips": [body.keypoints.astype(float)],
+                "frames_total": frames,
+                "generated": True,
+            }
+        )
+    return out
+
+
 def run(files: list[dict], predictor, args) -> dict:
     """Every clip of every file in every view, clean and noisy: the per-clip records."""
     from structure_learning import infer_structure
@@ -657,7 +692,10 @@ def summary(files: list[dict], records: list[dict]) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("files", nargs="+", help="BVH files")
+    ap.add_argument("files", nargs="*", help="BVH files")
+    ap.add_argument("--people", type=int, default=0, help="generated people to score too")
+    ap.add_argument("--people-seed", type=int, default=0, help="seed of the generated people")
+    ap.add_argument("--big-moves", type=float, default=0.0, help="their share of big moves")
     ap.add_argument("--clips", type=int, default=3, help="clips per file, spread over it")
     ap.add_argument("--frames", type=int, default=200, help="frames per clip")
     ap.add_argument("--fps", type=float, default=30.0, help="frame rate the clips are cut at")
@@ -674,6 +712,12 @@ def main(argv=None) -> int:
     if args.clips < 1 or args.frames < 2 or args.fps <= 0 or args.noise < 0:
         print("mocap.py: --clips, --frames, --fps must be positive, --noise >= 0", file=sys.stderr)
         return 2
+    if not args.files and args.people < 1:
+        print("mocap.py: give BVH files or --people N (generated people)", file=sys.stderr)
+        return 2
+    if args.people < 0 or not 0 <= args.big_moves <= 1:
+        print("mocap.py: --people must be >= 0 and --big-moves in [0, 1]", file=sys.stderr)
+        return 2
 
     from structure_learning.inference.packaged import ModelFileError
     from structure_learning.inference.readers import InputError
@@ -689,6 +733,15 @@ def main(argv=None) -> int:
     except BVHError as e:
         print(f"mocap.py: {e}", file=sys.stderr)
         return 2
+    if args.people:
+        if args.frames / args.fps < 2.0:
+            print(
+                "mocap.py: generated people need at least 2 s (--frames / --fps)", file=sys.stderr
+            )
+            return 2
+        files += generated_people(
+            args.people, args.people_seed, args.frames, args.fps, args.big_moves
+        )
     import torch
 
     torch.set_num_threads(args.threads)
@@ -697,9 +750,13 @@ def main(argv=None) -> int:
     except InputError as e:
         print(f"mocap.py: {str(e).splitlines()[0]}", file=sys.stderr)
         return 2
-    lines: dict = {"model": predictor.name, "files": len(files), "clips": len(records)}
-    for fd in files:
-        tag = "" if len(files) == 1 else f".{fd['stem']}"
+    bvh = [fd for fd in files if not fd.get("generated")]
+    lines: dict = {"model": predictor.name, "files": len(bvh), "clips": len(records)}
+    if args.people:
+        lines |= {"people": args.people, "people_seed": args.people_seed}
+        lines["people_big_moves"] = args.big_moves
+    for fd in bvh:
+        tag = "" if len(bvh) == 1 else f".{fd['stem']}"
         names = list(fd["joints"])
         rigid = Counter()
         for rec in records:
@@ -726,7 +783,8 @@ def main(argv=None) -> int:
                 k: getattr(args, k)
                 for k in ("clips", "frames", "fps", "noise", "rigid_cv", "threshold", "facing")
             }
-            | {"up": args.up, "seed": args.seed},
+            | {"up": args.up, "seed": args.seed}
+            | {"people": args.people, "people_seed": args.people_seed, "big_moves": args.big_moves},
             "files": [
                 {
                     "path": fd["path"],

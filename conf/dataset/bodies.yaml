@@ -25,3 +25,6 @@ reach_probability: 0.5  # share of people whose hand reaches for targets (invers
 # share of people whose collar bones keep one pose (shoulders and thorax one rigid part, as in
 # motion-capture skeletons whose clavicles barely turn); 0: every girdle moves with the arms
 still_girdle: 0.0
+# share of people whose limbs pass through big poses beside the gait (knees lifted high, arms
+# raised forward or sideways, the trunk bowed: arms.body_motion.BIG_MOVES); 0: gait and reach
+big_moves: 0.0

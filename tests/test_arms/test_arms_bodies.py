@@ -247,6 +247,41 @@ def test_a_still_girdle_keeps_the_shoulders_rigid_on_the_thorax():
     np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
 
 
+def test_big_moves_lift_the_knees_and_raise_the_arms():
+    big = BodySettings(big_moves=1.0, reach_probability=0.0)
+    gait = BodySettings(reach_probability=0.0)
+
+    def largest_angle(r, a, b):  # the most a segment turns from hanging down the trunk (deg)
+        k = {name: i for i, name in enumerate(r.plan.keypoints)}
+        seg = r.keypoints[:, k[b]] - r.keypoints[:, k[a]]
+        down = r.keypoints[:, k["pelvis"]] - r.keypoints[:, k["thorax"]]
+        cos = (seg * down).sum(-1) / np.linalg.norm(seg, axis=-1) / np.linalg.norm(down, axis=-1)
+        return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
+
+    thighs, arms, ref_thighs, ref_arms = [], [], [], []
+    for seed in range(6):
+        run, _ = accepted_run("human", "spine", seed, big)
+        ref, _ = accepted_run("human", "spine", seed, gait)
+        assert run.motion.big and not ref.motion.big
+        thighs += [largest_angle(run, f"hip{s}", f"knee{s}") for s in ("_l", "_r")]
+        arms += [largest_angle(run, f"shoulder{s}", f"elbow{s}") for s in ("_l", "_r")]
+        ref_thighs += [largest_angle(ref, f"hip{s}", f"knee{s}") for s in ("_l", "_r")]
+        ref_arms += [largest_angle(ref, f"shoulder{s}", f"elbow{s}") for s in ("_l", "_r")]
+        # the links keep their lengths: big poses turn joints, they stretch nothing
+        for a, b in run.plan.edges:
+            if (a, b) not in {tuple(run.plan.edges[i]) for i in run.plan.bending_links()}:
+                d = np.linalg.norm(run.keypoints[:, a] - run.keypoints[:, b], axis=-1)
+                assert d.std() < 1e-6 * d.mean()
+    # a walk swings the thighs by about 30 degrees; big moves lift knees to the hip's height
+    assert max(ref_thighs) < 45 and np.median(thighs) > 60
+    assert np.median(arms) > np.median(ref_arms) + 30
+    # only people make big moves, and the draw comes last: a dog walks as without it
+    dog, _ = accepted_run("quadruped", "tail", 0, big)
+    dog_ref, _ = accepted_run("quadruped", "tail", 0, gait)
+    assert not dog.motion.big
+    np.testing.assert_array_equal(dog.keypoints, dog_ref.keypoints)
+
+
 def test_quaternions_from_matrices():
     rng = np.random.default_rng(0)
     q = rng.normal(size=(50, 4))
@@ -345,6 +380,7 @@ BAD = [
     (["+dataset.sizes.dog=[1,2]"], "dataset.sizes.dog"),
     (["dataset.reach_probability=1.5"], "reach_probability"),
     (["dataset.still_girdle=-0.1"], "still_girdle"),
+    (["dataset.big_moves=2"], "big_moves"),
     (["dataset.proportions=0.7"], "proportions"),
     (["dataset.unseen_test_families=[dog]"], "unseen_test_families"),
 ]

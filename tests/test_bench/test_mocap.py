@@ -336,3 +336,33 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, content, message):
     assert m.main([str(path)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_generated_people_are_scored_against_their_own_skeletons(capsys):
+    m = _bench()
+    people = m.generated_people(2, seed=3, frames=100, fps=50.0, big_moves=1.0)
+    assert [fd["stem"] for fd in people] == ["people", "people"]
+    for fd in people:
+        (clip,) = fd["clips"]
+        assert clip.shape == (100, len(fd["joints"]), 3)
+        # a person's tree: one link fewer than keypoints, every link between two of them
+        assert len(fd["links"]) == len(fd["joints"]) - 1
+        assert {"pelvis", "thorax", "hip_l", "knee_r", "wrist_l"} <= set(fd["joints"])
+    assert "toe_l" in people[1]["joints"] and "spine" in people[0]["joints"]
+    assert m.main(["--people", "2", "--people-seed", "3", "--frames", "100", "--fps", "50"]) == 0
+    lines = dict(line.split("=", 1) for line in capsys.readouterr().out.splitlines())
+    assert lines["files"] == "0" and lines["people"] == "2" and lines["clips"] == "2"
+    assert 0.9 <= float(lines["f1_3d"]) <= 1.0  # the shipped model reads people in 3-D
+    wrong = lines["false_side"] + "," + lines["missed_side"]
+    assert all(p.startswith("people/") for p in wrong.split(",") if p not in ("", "none"))
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [([], "give BVH files or --people"), (["--people", "1", "--big-moves", "2"], "--big-moves"),
+     (["--people", "1", "--frames", "50"], "at least 2 s")],
+)  # fmt: skip
+def test_bad_people_arguments_are_one_line_and_exit_2(capsys, args, message):
+    assert _bench().main(args) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err
