@@ -151,11 +151,12 @@ def figure_cell(stem: str, names: Sequence[str], fmt: str = "{}") -> Cell:
     return cell
 
 
-def mocap_cell(view: str) -> Cell:
-    """clean / 1 % noise F1, in brackets without the rigid non-links."""
+def mocap_cell(view: str, stem: str = "mocap") -> Cell:
+    """clean / 1 % noise F1, in brackets without the rigid non-links, of a `bench.mocap` output
+    (`mocap`: the walk; `mocap_people`: generated people)."""
 
     def cell(out: Outputs, tag: str) -> str | None:
-        fig = out.figures("mocap", tag)
+        fig = out.figures(stem, tag)
         names = [f"f1_{view}{s}" for s in ("", "_noisy")]
         if fig is None or any(n not in fig for n in names):
             return None
@@ -234,6 +235,10 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
                 files_cell("files_humans", "humans_still_camera_s9.h5", (0.0, 0.01), 3),
             ),
             (
+                "the same people making big moves (`humans_moves_camera_s9.h5`, 0 / 1 %)",
+                files_cell("files_humans", "humans_moves_camera_s9.h5", (0.0, 0.01), 3),
+            ),
+            (
                 "`fixed.h5` as 3-D keypoints",
                 files_cell("files_lifted", "fixed.h5", (0.0, 0.01, 0.03)),
             ),
@@ -266,6 +271,18 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
             ("front view", mocap_cell("front")),
             ("side view", mocap_cell("side")),
             ("30° tilted, perspective 0.3", mocap_cell("tilt30")),
+        ],
+    ),
+    "default-model-people": (
+        "generated people, the walk's views (F1 clean / 1 % noise; without rigid non-links)",
+        [
+            (label, mocap_cell(view, "mocap_people"))
+            for view, label in (
+                ("3d", "3-D joint positions"),
+                ("front", "front view"),
+                ("side", "side view"),
+                ("tilt30", "30° tilted, perspective 0.3"),
+            )  # fmt: skip
         ],
     ),
     "default-model-mocap-variants": (

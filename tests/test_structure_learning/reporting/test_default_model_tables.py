@@ -50,6 +50,9 @@ def test_cells_read_each_bench_format_and_a_missing_output_is_a_dash(tmp_path):
     assert T.views_cell("views", (0.0,))(out, "shipped") == "0.9901"
     assert T.structureless_cell("random_walks")(out, "shipped") == "1.5 / 0"
     assert T.mocap_cell("front")(out, "shipped") == "0.800 / 0.700 (0.900 / 0.750)"
+    assert T.mocap_cell("front", "mocap_people")(out, "shipped") is None
+    (tmp_path / "mocap_people_shipped.txt").write_text("f1_side=0.91\nf1_side_noisy=0.9\n")
+    assert T.mocap_cell("side", "mocap_people")(T.Outputs(tmp_path), "shipped") == "0.910 / 0.900"
     (tmp_path / "tilts_dynamic_shipped.txt").write_text(
         " noise  persp  tilt  rectify    plane\n"
         " 0.000   0.00     0   0.9990   0.9983\n"
