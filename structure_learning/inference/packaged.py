@@ -91,7 +91,11 @@ def sha256_file(path: str | os.PathLike) -> str:
 
 
 def save_packaged(model: PackagedModel, path: str | os.PathLike) -> str:
-    """Write `model` to `path` (atomically); returns the file's sha256."""
+    """Write `model` to `path` (atomically); returns the file's sha256. The bytes depend on
+    the model alone: serialised in memory first, since `torch.save` to a file names the
+    archive's folder after it (here a temporary name with the process id)."""
+    import io
+
     import torch
 
     path = Path(path)
@@ -99,7 +103,9 @@ def save_packaged(model: PackagedModel, path: str | os.PathLike) -> str:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     content = model.to_dict()
     content["state_dict"] = {k: v.detach().cpu().clone() for k, v in model.state_dict.items()}
-    torch.save(content, tmp)
+    buffer = io.BytesIO()
+    torch.save(content, buffer)
+    tmp.write_bytes(buffer.getvalue())
     os.replace(tmp, path)
     return sha256_file(path)
 

@@ -20,6 +20,14 @@ def test_save_and_load_round_trip(tiny_packaged):
     assert p.sha256 == sha256_file(tiny_packaged)
 
 
+def test_the_same_model_gives_the_same_bytes_under_any_name(tmp_path):
+    # a rebuild of a packaged file from the same weights matches its recorded sha256
+    a = make_packaged(tmp_path / "a.pt")
+    b = make_packaged(tmp_path / "deeper" / "relational.pt")
+    assert sha256_file(a) == sha256_file(b)
+    assert sha256_file(make_packaged(tmp_path / "c.pt", seed=1)) != sha256_file(a)
+
+
 @pytest.mark.parametrize("name", ["transformer", "lstm_freq_jerk", "lstm_context"])
 def test_trained_models_give_symmetric_probabilities(tmp_path, name):
     predictor = load_predictor(checkpoint=make_packaged(tmp_path / f"{name}.pt", name))
