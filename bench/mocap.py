@@ -734,9 +734,13 @@ def main(argv=None) -> int:
         print(f"mocap.py: {e}", file=sys.stderr)
         return 2
     if args.people:
-        if args.frames / args.fps < 2.0:
+        from arms.dataset import BODY_MIN_SECONDS
+
+        if args.frames / args.fps < BODY_MIN_SECONDS:
             print(
-                "mocap.py: generated people need at least 2 s (--frames / --fps)", file=sys.stderr
+                f"mocap.py: generated people need at least {BODY_MIN_SECONDS:g} s "
+                "(--frames / --fps)",
+                file=sys.stderr,
             )
             return 2
         files += generated_people(
@@ -754,7 +758,7 @@ def main(argv=None) -> int:
     lines: dict = {"model": predictor.name, "files": len(bvh), "clips": len(records)}
     if args.people:
         lines |= {"people": args.people, "people_seed": args.people_seed}
-        lines["people_big_moves"] = args.big_moves
+        lines |= {"people_big_moves": args.big_moves}
     for fd in bvh:
         tag = "" if len(bvh) == 1 else f".{fd['stem']}"
         names = list(fd["joints"])
