@@ -37,6 +37,7 @@ class BodySettings:
     reach_probability: float = 0.5  # a person's hand reaches for targets in this share
     still_girdle: float = 0.0  # a person's collar bones keep still in this share
     big_moves: float = 0.0  # a person's limbs pass through big poses in this share
+    still_trunk: float = 0.0  # a person's spine and neck base keep still in this share
     min_joint_range: float = 0.15  # rad; every ball and hinge turns at least this much
     motion_scale: float = 1.0  # of the joints' periodic amplitudes (arms.body_motion)
     min_speed: float = 0.25  # leg lengths per second: the root's distance from start to end
@@ -119,8 +120,9 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
     """Draw a body and its motion from `rng` and pose it over the episode."""
     plan = draw_plan(family, sub, rng, st.size(family), st.proportions)
     start = rng.uniform(-0.2, 0.2, size=2)
-    # the reach, the still girdle, then the big moves are the motion's last draws: a run
-    # without them differs in the arms (and with big moves the legs and trunk) only
+    # the reach, the still girdle, the big moves, then the still trunk are the motion's last
+    # draws: a run without them differs in the arms (and with big moves the legs and trunk,
+    # with a still trunk the trunk and neck) only
     motion = draw_motion(
         plan,
         rng,
@@ -131,6 +133,7 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
         st.reach_probability,
         st.still_girdle,
         st.big_moves,
+        st.still_trunk,
     )
     m = compile_body(plan)
     d = mujoco.MjData(m)

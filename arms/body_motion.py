@@ -68,7 +68,7 @@ class BodyMotion:
     gait_hz: float
     gait: str
     reach: tuple[str, np.ndarray] | None = None
-    #: segments held at one pose by design (a shoulder girdle that keeps still), which the
+    #: segments held at one pose by design (a shoulder girdle or a trunk that keeps still), which the
     #: generator's least joint range does not ask to turn
     still: tuple[str, ...] = ()
     #: whether the limbs pass through big poses beside the gait (`draw_motion`'s `big_moves`)
@@ -250,6 +250,7 @@ def draw_motion(
     reach_probability: float = 0.0,
     still_girdle: float = 0.0,
     big_moves: float = 0.0,
+    still_trunk: float = 0.0,
 ) -> BodyMotion:
     """The joint signals of one episode of `plan`, from `rng`.
 
@@ -259,8 +260,11 @@ def draw_motion(
     (drawn after the reach, and not at all when 0) the collar bones keep their first pose for
     the whole episode, as in motion-capture skeletons whose clavicles barely turn: the shoulders
     and the thorax then move as one rigid part, and the neck against it. With probability
-    `big_moves` (a person's; drawn last, and not at all when 0) the limbs and trunk also pass
-    through big poses (`big_poses`)."""
+    `big_moves` (a person's; drawn after the still girdle, and not at all when 0) the limbs and
+    trunk also pass through big poses (`big_poses`). With probability `still_trunk` (a
+    person's; drawn last, and not at all when 0) the trunk's balls and the base of the neck keep
+    their first pose, as in a walk captured by motion capture, whose spine barely bends: the
+    pelvis, the hips, the thorax and the neck then move as one rigid part."""
     t = np.arange(T) / fps
     hz = rng.uniform(*GAIT_SPEED) * math.sqrt(G / plan.leg_length) / (2 * math.pi)
     phase0 = rng.uniform(0, 2 * math.pi)
@@ -368,6 +372,15 @@ def draw_motion(
     if big:
         reaching = set(plan.reach[reach[0]][:2]) if reach is not None else set()
         big_poses(plan, rng, T, angles, skip=reaching)
+    if plan.family == "human" and still_trunk > 0 and rng.random() < still_trunk:
+        held = [
+            s.name
+            for s in plan.segments
+            if (s.role == "trunk" and s.joint == "ball") or (s.role == "neck" and s.level == 0)
+        ]
+        for name in held:
+            angles[name] = np.repeat(angles[name][:1], T, axis=0)
+        still = still + tuple(held)
     return BodyMotion(angles, root, yaw, stance, hz, gait, reach, still, big)
 
 

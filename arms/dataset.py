@@ -213,6 +213,9 @@ def _validate_bodies(cfg) -> None:
     big = float(ds.get("big_moves", 0.0))
     if not 0 <= big <= 1:
         raise UserError(f"dataset.big_moves={big}: use a probability in [0, 1]")
+    trunk = float(ds.get("still_trunk", 0.0))
+    if not 0 <= trunk <= 1:
+        raise UserError(f"dataset.still_trunk={trunk}: use a probability in [0, 1]")
 
 
 def _body_sizes(cfg) -> tuple[tuple[str, tuple[float, float]], ...]:
@@ -247,6 +250,7 @@ def body_settings(cfg) -> body_episodes.BodySettings:
         reach_probability=float(ds.get("reach_probability", 0.5)),
         still_girdle=float(ds.get("still_girdle", 0.0)),
         big_moves=float(ds.get("big_moves", 0.0)),
+        still_trunk=float(ds.get("still_trunk", 0.0)),
         min_joint_range=float(cfg["min_joint_range"]),
         motion_scale=float(cfg.get("motion_scale", 1.0)),
         start_yaw=None if cfg.get("start_yaw") is None else float(cfg["start_yaw"]),

@@ -1,7 +1,8 @@
 """The default model on human motion capture: BVH files through forward kinematics, scored
 against the skeleton a pose tracker would give, in 3-D and in camera views.
 
-    python -m bench.mocap [FILE.bvh ...] [--people N [--people-seed 0] [--big-moves 0]]
+    python -m bench.mocap [FILE.bvh ...] [--people N [--people-seed 0] [--big-moves 0]
+                                          [--still-trunk 0] [--still-girdle 0]]
                           [--clips 3] [--frames 200] [--fps 30]
                           [--noise 0.01] [--rigid-cv 0.01] [--model NAME | FILE.pt]
                           [--threshold 0.5] [--facing subject|bvh] [--up auto|x|y|z|-x|-y|-z]
@@ -45,7 +46,9 @@ probabilities.
 `--people N` adds N people drawn by the bodies generator (`python -m arms dataset=bodies`'s
 people, `arms.body_episodes.accepted_run` of seed [`--people-seed`, i], `--frames` frames at
 `--fps`, half of them with a spine keypoint, half with toes; `--big-moves` the share whose limbs
-pass through big poses) as one clip each, scored in the same views against their own skeletons:
+pass through big poses, `--still-trunk` the share whose spine and neck base keep still,
+`--still-girdle` the share whose collar bones do: `dataset.big_moves`, `dataset.still_trunk`,
+`dataset.still_girdle`) as one clip each, scored in the same views against their own skeletons:
 the walk's views on many bodies of the kind, whose errors one clip cannot rank. Their wrong
 pairs are listed as `people/a-b`.
 
@@ -570,11 +573,21 @@ def prepare_file(path, args) -> dict:
     }
 
 
-def generated_people(n: int, seed: int, frames: int, fps: float, big_moves: float) -> list[dict]:
+def generated_people(
+    n: int,
+    seed: int,
+    frames: int,
+    fps: float,
+    big_moves: float,
+    still_trunk: float = 0.0,
+    still_girdle: float = 0.0,
+) -> list[dict]:
     """`n` people of the bodies generator as `prepare_file` entries of one clip each."""
     from arms.body_episodes import BodySettings, accepted_run
 
-    st = BodySettings(T=frames, fps=fps, big_moves=big_moves)
+    st = BodySettings(
+        T=frames, fps=fps, big_moves=big_moves, still_trunk=still_trunk, still_girdle=still_girdle
+    )
     out = []
     for i in range(n):
         sub = ("spine", "toes")[i % 2]
@@ -696,6 +709,8 @@ def main(argv=None) -> int:
     ap.add_argument("--people", type=int, default=0, help="generated people to score too")
     ap.add_argument("--people-seed", type=int, default=0, help="seed of the generated people")
     ap.add_argument("--big-moves", type=float, default=0.0, help="their share of big moves")
+    ap.add_argument("--still-trunk", type=float, default=0.0, help="share with a still spine")
+    ap.add_argument("--still-girdle", type=float, default=0.0, help="share, still collar bones")
     ap.add_argument("--clips", type=int, default=3, help="clips per file, spread over it")
     ap.add_argument("--frames", type=int, default=200, help="frames per clip")
     ap.add_argument("--fps", type=float, default=30.0, help="frame rate the clips are cut at")
@@ -715,8 +730,13 @@ def main(argv=None) -> int:
     if not args.files and args.people < 1:
         print("mocap.py: give BVH files or --people N (generated people)", file=sys.stderr)
         return 2
-    if args.people < 0 or not 0 <= args.big_moves <= 1:
-        print("mocap.py: --people must be >= 0 and --big-moves in [0, 1]", file=sys.stderr)
+    shares = (args.big_moves, args.still_trunk, args.still_girdle)
+    if args.people < 0 or not all(0 <= x <= 1 for x in shares):
+        print(
+            "mocap.py: --people must be >= 0, --big-moves, --still-trunk and --still-girdle "
+            "in [0, 1]",
+            file=sys.stderr,
+        )
         return 2
 
     from structure_learning.inference.packaged import ModelFileError
@@ -744,7 +764,13 @@ def main(argv=None) -> int:
             )
             return 2
         files += generated_people(
-            args.people, args.people_seed, args.frames, args.fps, args.big_moves
+            args.people,
+            args.people_seed,
+            args.frames,
+            args.fps,
+            args.big_moves,
+            args.still_trunk,
+            args.still_girdle,
         )
     import torch
 
@@ -759,6 +785,9 @@ def main(argv=None) -> int:
     if args.people:
         lines |= {"people": args.people, "people_seed": args.people_seed}
         lines |= {"people_big_moves": args.big_moves}
+        if args.still_trunk or args.still_girdle:
+            lines |= {"people_still_trunk": args.still_trunk}
+            lines |= {"people_still_girdle": args.still_girdle}
     for fd in bvh:
         tag = "" if len(bvh) == 1 else f".{fd['stem']}"
         names = list(fd["joints"])
@@ -788,7 +817,8 @@ def main(argv=None) -> int:
                 for k in ("clips", "frames", "fps", "noise", "rigid_cv", "threshold", "facing")
             }
             | {"up": args.up, "seed": args.seed}
-            | {"people": args.people, "people_seed": args.people_seed, "big_moves": args.big_moves},
+            | {"people": args.people, "people_seed": args.people_seed, "big_moves": args.big_moves}
+            | {"still_trunk": args.still_trunk, "still_girdle": args.still_girdle},
             "files": [
                 {
                     "path": fd["path"],

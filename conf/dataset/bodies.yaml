@@ -28,3 +28,6 @@ still_girdle: 0.0
 # share of people whose limbs pass through big poses beside the gait (knees lifted high, arms
 # raised forward or sideways, the trunk bowed: arms.body_motion.BIG_MOVES); 0: gait and reach
 big_moves: 0.0
+# share of people whose spine and base of the neck keep one pose (pelvis, hips, thorax and neck
+# one rigid part, as in a captured walk whose spine barely bends; drawn last); 0: every trunk bends
+still_trunk: 0.0

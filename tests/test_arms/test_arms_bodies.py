@@ -247,6 +247,37 @@ def test_a_still_girdle_keeps_the_shoulders_rigid_on_the_thorax():
     np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
 
 
+def test_a_still_trunk_keeps_pelvis_thorax_and_neck_one_rigid_part():
+    stiff = BodySettings(still_trunk=1.0, reach_probability=0.0)
+    moving = BodySettings(reach_probability=0.0)
+    for sub in ("spine", "toes"):
+        run, attempts = accepted_run("human", sub, 4, stiff)
+        ref, _ = accepted_run("human", sub, 4, moving)
+        held = {"abdomen", "chest", "lower_neck"}
+        assert set(run.motion.still) == held and ref.motion.still == ()
+        assert run.least_range() >= stiff.min_joint_range
+        k = {name: i for i, name in enumerate(run.plan.keypoints)}
+
+        def spread(r, a, b, k=k):  # coefficient of variation of a pair's 3-D distance
+            d = np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
+            return d.std() / d.mean()
+
+        trunk = ["pelvis", "hip_l", "thorax", "neck"] + (["spine"] if sub == "spine" else [])
+        for a in trunk:
+            for b in trunk:
+                if a < b:
+                    assert spread(run, a, b) < 1e-9, (sub, a, b)
+        assert spread(ref, "pelvis", "neck") > 1e-3
+        assert spread(run, "neck", "shoulder_l") > 1e-3  # the girdle still moves
+        assert spread(run, "thorax", "head") > 1e-4  # and the head nods
+    # animals keep their backs bending; the draw is the last, so legs move as without it
+    animal, _ = accepted_run("quadruped", "tail", 4, stiff)
+    animal_ref, _ = accepted_run("quadruped", "tail", 4, moving)
+    np.testing.assert_array_equal(animal.keypoints, animal_ref.keypoints)
+    legs = [i for name, i in k.items() if name.startswith(("hip", "knee", "ankle", "toe"))]
+    np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
+
+
 def test_big_moves_lift_the_knees_and_raise_the_arms():
     big = BodySettings(big_moves=1.0, reach_probability=0.0)
     gait = BodySettings(reach_probability=0.0)
@@ -381,6 +412,7 @@ BAD = [
     (["dataset.reach_probability=1.5"], "reach_probability"),
     (["dataset.still_girdle=-0.1"], "still_girdle"),
     (["dataset.big_moves=2"], "big_moves"),
+    (["dataset.still_trunk=1.5"], "still_trunk"),
     (["dataset.proportions=0.7"], "proportions"),
     (["dataset.unseen_test_families=[dog]"], "unseen_test_families"),
 ]

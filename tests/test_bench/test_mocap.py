@@ -349,6 +349,13 @@ def test_generated_people_are_scored_against_their_own_skeletons(capsys):
         assert len(fd["links"]) == len(fd["joints"]) - 1
         assert {"pelvis", "thorax", "hip_l", "knee_r", "wrist_l"} <= set(fd["joints"])
     assert "toe_l" in people[1]["joints"] and "spine" in people[0]["joints"]
+    # a still trunk: the pelvis, thorax and neck of every person keep their distances
+    stiff = m.generated_people(2, seed=3, frames=100, fps=50.0, big_moves=0.0, still_trunk=1.0)
+    for fd in stiff:
+        (clip,) = fd["clips"]
+        j = fd["joints"]
+        d = np.linalg.norm(clip[:, j["pelvis"]] - clip[:, j["neck"]], axis=-1)
+        assert d.std() < 1e-9 * d.mean()
     assert m.main(["--people", "2", "--people-seed", "3", "--frames", "100", "--fps", "50"]) == 0
     lines = dict(line.split("=", 1) for line in capsys.readouterr().out.splitlines())
     assert lines["files"] == "0" and lines["people"] == "2" and lines["clips"] == "2"
@@ -360,6 +367,7 @@ def test_generated_people_are_scored_against_their_own_skeletons(capsys):
 @pytest.mark.parametrize(
     "args, message",
     [([], "give BVH files or --people"), (["--people", "1", "--big-moves", "2"], "--big-moves"),
+     (["--people", "1", "--still-trunk", "-1"], "--still-trunk"),
      (["--people", "1", "--frames", "50"], "at least 2 s")],
 )  # fmt: skip
 def test_bad_people_arguments_are_one_line_and_exit_2(capsys, args, message):
