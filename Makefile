@@ -161,7 +161,7 @@ default-model-outputs: install ## the outputs of docs/results/default_model/ for
 	@# python -m structure_learning.reporting.default_model_tables --write
 	@missing=""; for f in fixed dynamic spatial_fixed spatial_dynamic spatial_fixed_tilted_s3 \
 	  spatial_dynamic_tilted bodies_s7 humans_camera_s9 humans_still_camera_s9 \
-	  humans_moves_camera_s9 bodies_camera; do \
+	  humans_moves_camera_s9 humans_stiff_camera_s9 bodies_camera; do \
 	  [ -f data/$$f.h5 ] || missing="$$missing data/$$f.h5"; done; \
 	[ -f "$(BVH)" ] || missing="$$missing $(BVH) (BVH=)"; [ -f "$(MODEL)" ] || missing="$$missing $(MODEL)"; \
 	if [ -n "$$missing" ]; then echo "error: missing$$missing (their commands: docs/results/default_model/README.md)" >&2; exit 2; fi
@@ -169,6 +169,7 @@ default-model-outputs: install ## the outputs of docs/results/default_model/ for
 	fig() { [ "$$T" = shipped ] && echo "--figure $$1"; true; }; \
 	( set -e; $$P -m bench.mocap $$W --model $$M > $$O/mocap_$$T.txt; \
 	  $$P -m bench.mocap --people 100 --big-moves 0.5 --model $$M > $$O/mocap_people_$$T.txt; \
+	  $$P -m bench.mocap --people 100 --still-trunk 1 --still-girdle 1 --model $$M > $$O/mocap_people_still_$$T.txt; \
 	  $$P -m bench.structureless --model $$M > $$O/structureless_$$T.txt; \
 	  $$P -m bench.calibration --model $$M $$(fig docs/img/reliability_relational.png) > $$O/calibration_$$T.txt; \
 	  $$P -m bench.files data/fixed.h5 data/dynamic.h5 --noise 0 0.01 --episodes 125 --checkpoint $$M > $$O/files_$$T.txt; \
@@ -181,7 +182,7 @@ default-model-outputs: install ## the outputs of docs/results/default_model/ for
 	  $$P -m bench.files data/fixed.h5 data/dynamic.h5 --lift --noise 0 0.01 0.03 --episodes 125 --checkpoint $$M > $$O/files_lifted_$$T.txt; \
 	  $$P -m bench.views --data data/dynamic.h5 --episodes 125 --noise 0 0.01 0.03 --checkpoint $$M $$(fig docs/results/views/f1_against_tilt_dynamic.png) > $$O/tilts_dynamic_$$T.txt; \
 	  $$P -m bench.views --data data/spatial_fixed.h5 --episodes 125 --noise 0 0.01 0.03 --checkpoint $$M $$(fig docs/results/views/f1_against_tilt_spatial_fixed.png) > $$O/tilts_spatial_fixed_$$T.txt; \
-	  $$P -m bench.files data/humans_camera_s9.h5:all data/humans_still_camera_s9.h5:all data/humans_moves_camera_s9.h5:all --noise 0 0.01 --episodes 150 --checkpoint $$M > $$O/files_humans_$$T.txt; \
+	  $$P -m bench.files data/humans_camera_s9.h5:all data/humans_still_camera_s9.h5:all data/humans_moves_camera_s9.h5:all data/humans_stiff_camera_s9.h5:all --noise 0 0.01 --episodes 150 --checkpoint $$M > $$O/files_humans_$$T.txt; \
 	  $$P -m bench.diagnostics.view_objective data/fixed.h5 data/dynamic.h5 data/spatial_fixed_tilted_s3.h5 data/spatial_dynamic_tilted.h5 data/bodies_camera.h5 --episodes 80 --f1 --checkpoint $$M > $$O/view_cue_$$T.txt; \
 	  for a in "--frames 100" "--frames 400" "--fps 60"; do echo "== python -m bench.mocap $$W $$a"; \
 	    $$P -m bench.mocap $$W $$a --model $$M; done > $$O/mocap_variants_$$T.txt ) 2>/dev/null & b=$$!; \

@@ -239,6 +239,11 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
                 files_cell("files_humans", "humans_moves_camera_s9.h5", (0.0, 0.01), 3),
             ),
             (
+                "the same people with a spine and collar bones that keep still "
+                "(`humans_stiff_camera_s9.h5`, 0 / 1 %)",
+                files_cell("files_humans", "humans_stiff_camera_s9.h5", (0.0, 0.01), 3),
+            ),
+            (
                 "`fixed.h5` as 3-D keypoints",
                 files_cell("files_lifted", "fixed.h5", (0.0, 0.01, 0.03)),
             ),
@@ -276,7 +281,11 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
     "default-model-people": (
         "generated people, the walk's views (F1 clean / 1 % noise; without rigid non-links)",
         [
-            (label, mocap_cell(view, "mocap_people"))
+            (prefix + label, mocap_cell(view, stem))
+            for stem, prefix in (
+                ("mocap_people", ""),
+                ("mocap_people_still", "spine and collar bones still, "),
+            )
             for view, label in (
                 ("3d", "3-D joint positions"),
                 ("front", "front view"),
