@@ -67,8 +67,11 @@ default-model: install ## retrain the shipped relational.pt (about four hours on
 	  workers=0 overwrite=true
 	$(PY) -m arms dataset=spatial_dynamic camera=tilted seed=2 out=data/spatial_dynamic_tilted_s2.h5 \
 	  workers=0 overwrite=true
+	@# half of the people with a spine and neck base that keep still, half with still collar
+	@# bones (as in a captured walk: pelvis, hips, thorax, neck and shoulders one rigid part)
 	$(PY) -m arms dataset=bodies camera=tilted 'camera.tilt=[20,89]' seed=1 \
-	  out=data/bodies_camera.h5 workers=0 overwrite=true
+	  dataset.still_trunk=0.5 dataset.still_girdle=0.5 out=data/bodies_camera_still.h5 \
+	  workers=0 overwrite=true
 	$(PY) -m structure_learning.data.synthetic data/movers_2d.h5 --dim 2 --per-kind 100
 	$(PY) -m arms dataset=spatial_fixed seed=2 out=data/spatial_fixed_s2.h5 workers=0 overwrite=true
 	$(PY) -m arms dataset=spatial_dynamic seed=2 out=data/spatial_dynamic_s2.h5 workers=0 \
@@ -79,7 +82,7 @@ default-model: install ## retrain the shipped relational.pt (about four hours on
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
-	  data/spatial_dynamic_tilted_s2.h5 data/bodies_camera.h5 data/movers_2d.h5 \
+	  data/spatial_dynamic_tilted_s2.h5 data/bodies_camera_still.h5 data/movers_2d.h5 \
 	  out=data/default_mix_projected.h5 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_s2.h5 \

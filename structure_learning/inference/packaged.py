@@ -186,7 +186,8 @@ def _check_content(content, path: Path) -> PackagedModel:
 #: files of 2026-12-24 keep those planar weights (and their record): the second and third
 #: entries beside projected weights whose run read default_mix_projected.h5 as
 #: default_mix_projected2.h5 (the third with spatial weights too), the last three beside
-#: projected and spatial weights whose runs read the recipe's own names (the last: the shipped).
+#: projected and spatial weights whose runs read the recipe's own names, and the shipped file,
+#: whose projected run read default_mix_projected.h5 as default_mix_projected_still.h5.
 RECORDED_NAMES = {
     "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
         "mix_D.h5": "default_mix.h5",
@@ -211,6 +212,10 @@ RECORDED_NAMES = {
     },
     "fbec472e46039ab720c2b5e6e4a685e33f11bdfe8966f6e440e198260e40299b": {
         "mix_D.h5": "default_mix.h5",
+    },
+    "2e7721517d8aa6f016d1dbf76bfa88916253cb5b97c6dee3ad2f4069b2190e9a": {
+        "mix_D.h5": "default_mix.h5",
+        "default_mix_projected_still.h5": "default_mix_projected.h5",
     },
 }
 

@@ -33,6 +33,7 @@ COLUMNS = (
     ("before", "before (2026-12-18)"),
     ("short_e", "E and F of 500 batches (5b7ac97)"),
     ("short_f", "F of 500 batches (f32a500)"),
+    ("bent_e", "E of bending trunks (08dc105)"),
     ("shipped", "shipped"),
 )
 MISSING = "-"

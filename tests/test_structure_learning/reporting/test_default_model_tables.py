@@ -68,5 +68,5 @@ def test_cells_read_each_bench_format_and_a_missing_output_is_a_dash(tmp_path):
     )
     assert rows[2].endswith("| - | - | - | - |")
     lines = T.table_md("x", [("fixed", T.files_cell("files", "fixed.h5", (0.0,)))], out)
-    assert lines[-1] == "| fixed | - | - | - | 0.9992 |"
+    assert lines[-1] == "| fixed |" + " - |" * (len(T.COLUMNS) - 1) + " 0.9992 |"
     assert T.main([str(tmp_path / "nowhere"), "--check"]) == 2
