@@ -363,24 +363,24 @@ def draw_motion(
         angles[upper], angles[fore] = reach_ik(targets, l1, l2, side)
         reach = (side_name, targets)
     still: tuple[str, ...] = ()
+
+    def hold(names: list[str]) -> None:  # these segments keep their first pose
+        nonlocal still
+        for name in names:
+            angles[name] = np.repeat(angles[name][:1], T, axis=0)
+        still = still + tuple(names)
+
     collars = [s.name for s in plan.segments if s.role == "collar"]
     if collars and still_girdle > 0 and rng.random() < still_girdle:
-        for name in collars:
-            angles[name] = np.repeat(angles[name][:1], T, axis=0)
-        still = tuple(collars)
+        hold(collars)
     big = plan.family == "human" and big_moves > 0 and rng.random() < big_moves
     if big:
         reaching = set(plan.reach[reach[0]][:2]) if reach is not None else set()
         big_poses(plan, rng, T, angles, skip=reaching)
     if plan.family == "human" and still_trunk > 0 and rng.random() < still_trunk:
-        held = [
-            s.name
-            for s in plan.segments
-            if (s.role == "trunk" and s.joint == "ball") or (s.role == "neck" and s.level == 0)
-        ]
-        for name in held:
-            angles[name] = np.repeat(angles[name][:1], T, axis=0)
-        still = still + tuple(held)
+        trunk = (s for s in plan.segments if s.role == "trunk" and s.joint == "ball")
+        neck_base = (s for s in plan.segments if s.role == "neck" and s.level == 0)
+        hold([s.name for s in (*trunk, *neck_base)])
     return BodyMotion(angles, root, yaw, stance, hz, gait, reach, still, big)
 
 
