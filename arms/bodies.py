@@ -9,7 +9,8 @@ one rigid body that are not parent and child (the two hips on the pelvis) are no
 a pose tracker's skeleton. A link joins two points fixed in one segment's frame, so its length
 never changes, except the trunk's pelvis-thorax link of a body whose spine keeps no keypoint
 (as most trackers): it spans a ball of the back, and its length changes as the back bends
-(`bending_links`); the distance across a keypoint's joint changes.
+(`bending_links`), and a person's thorax-shoulder and thorax-neck links where the thorax sits
+low on the chest (`lower_thorax`); the distance across a keypoint's joint changes.
 
 `draw_plan(family, substructure, rng, size, jitter)` draws the sizes (and, for `tree`, the
 shape); `body_spec(plan)` is its MjSpec. The motion is `arms.body_motion`, the episodes
@@ -19,7 +20,7 @@ shape); `body_spec(plan)` is its MjSpec. The motion is `arms.body_motion`, the e
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache, lru_cache
 
 import mujoco
@@ -247,6 +248,35 @@ def _human(rng: np.random.Generator, sub: str, size, jitter: float) -> BodyPlan:
         )  # fmt: skip
     reach = {s: (f"upper_{s}", f"fore_{s}", f"wrist_{s}") for s, _ in SIDES}
     return _plan("human", sub, segs, hip_drop + thigh + shank + ankle_h, reach)
+
+
+#: the share of the abdomen-to-thorax offset by which `lower_thorax` lowers the thorax
+LOW_THORAX = (0.2, 0.6)
+
+
+def lower_thorax(plan: BodyPlan, share: float) -> BodyPlan:
+    """The same person with the thorax keypoint placed lower on the chest, as skeletons that
+    put it at the middle of the chest do (a motion-capture chest joint a hand below the
+    shoulders): the chest's ball, and the thorax keypoint at it, go down by `share` of its
+    height above the spine's ball, and the collar bones and the lower neck turn on balls that
+    far above it, so that at rest every other keypoint stays where it was. The thorax-shoulder
+    and thorax-neck links then span those balls, and their lengths change as the girdle and
+    the neck turn (`BodyPlan.bending_links`), as in a skeleton whose clavicle and lower-neck
+    joints keep no keypoint. A plan that is not a person's is returned unchanged."""
+    if plan.family != "human":
+        return plan
+    if not 0.0 < share < 1.0:
+        raise ValueError(f"share={share}: use a fraction in (0, 1)")
+    chest = plan.segment("chest")
+    drop = share * chest.pos[2]
+    segs = []
+    for s in plan.segments:
+        if s.name == "chest":
+            s = replace(s, pos=(s.pos[0], s.pos[1], s.pos[2] - drop))
+        elif s.parent == "chest":  # the lower neck and the collar bones
+            s = replace(s, pos=(s.pos[0], s.pos[1], s.pos[2] + drop))
+        segs.append(s)
+    return _plan(plan.family, plan.substructure, segs, plan.leg_length, plan.reach)
 
 
 # --------------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from arms.bodies import DEFAULT_SIZES, BodyPlan, body_spec, draw_plan
+from arms.bodies import DEFAULT_SIZES, LOW_THORAX, BodyPlan, body_spec, draw_plan, lower_thorax
 from arms.body_motion import BodyMotion, ball_range, draw_motion
 from arms.build import _template
 from arms.camera import project, sample_view, scene_frame
@@ -38,6 +38,7 @@ class BodySettings:
     still_girdle: float = 0.0  # a person's collar bones keep still in this share
     big_moves: float = 0.0  # a person's limbs pass through big poses in this share
     still_trunk: float = 0.0  # a person's spine and neck base keep still in this share
+    low_thorax: float = 0.0  # a person's thorax keypoint sits lower on the chest in this share
     min_joint_range: float = 0.15  # rad; every ball and hinge turns at least this much
     motion_scale: float = 1.0  # of the joints' periodic amplitudes (arms.body_motion)
     min_speed: float = 0.25  # leg lengths per second: the root's distance from start to end
@@ -135,6 +136,9 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
         st.big_moves,
         st.still_trunk,
     )
+    # last of all, the thorax's place on the chest: the rest of the run is the seed's own
+    if family == "human" and st.low_thorax > 0 and rng.random() < st.low_thorax:
+        plan = lower_thorax(plan, rng.uniform(*LOW_THORAX))
     m = compile_body(plan)
     d = mujoco.MjData(m)
     qpos = np.tile(m.qpos0, (st.T, 1))

@@ -216,6 +216,9 @@ def _validate_bodies(cfg) -> None:
     trunk = float(ds.get("still_trunk", 0.0))
     if not 0 <= trunk <= 1:
         raise UserError(f"dataset.still_trunk={trunk}: use a probability in [0, 1]")
+    low = float(ds.get("low_thorax", 0.0))
+    if not 0 <= low <= 1:
+        raise UserError(f"dataset.low_thorax={low}: use a probability in [0, 1]")
 
 
 def _body_sizes(cfg) -> tuple[tuple[str, tuple[float, float]], ...]:
@@ -251,6 +254,7 @@ def body_settings(cfg) -> body_episodes.BodySettings:
         still_girdle=float(ds.get("still_girdle", 0.0)),
         big_moves=float(ds.get("big_moves", 0.0)),
         still_trunk=float(ds.get("still_trunk", 0.0)),
+        low_thorax=float(ds.get("low_thorax", 0.0)),
         min_joint_range=float(cfg["min_joint_range"]),
         motion_scale=float(cfg.get("motion_scale", 1.0)),
         start_yaw=None if cfg.get("start_yaw") is None else float(cfg["start_yaw"]),

@@ -2,7 +2,7 @@
 against the skeleton a pose tracker would give, in 3-D and in camera views.
 
     python -m bench.mocap [FILE.bvh ...] [--people N [--people-seed 0] [--big-moves 0]
-                                          [--still-trunk 0] [--still-girdle 0]]
+                                          [--still-trunk 0] [--still-girdle 0] [--low-thorax 0]]
                           [--clips 3] [--frames 200] [--fps 30]
                           [--noise 0.01] [--rigid-cv 0.01] [--model NAME | FILE.pt]
                           [--threshold 0.5] [--facing subject|bvh] [--up auto|x|y|z|-x|-y|-z]
@@ -47,8 +47,9 @@ probabilities.
 people, `arms.body_episodes.accepted_run` of seed [`--people-seed`, i], `--frames` frames at
 `--fps`, half of them with a spine keypoint, half with toes; `--big-moves` the share whose limbs
 pass through big poses, `--still-trunk` the share whose spine and neck base keep still,
-`--still-girdle` the share whose collar bones do: `dataset.big_moves`, `dataset.still_trunk`,
-`dataset.still_girdle`) as one clip each, scored in the same views against their own skeletons:
+`--still-girdle` the share whose collar bones do, `--low-thorax` the share whose thorax sits
+low on the chest: `dataset.big_moves`, `dataset.still_trunk`, `dataset.still_girdle`,
+`dataset.low_thorax`) as one clip each, scored in the same views against their own skeletons:
 the walk's views on many bodies of the kind, whose errors one clip cannot rank. Their wrong
 pairs are listed as `people/a-b`.
 
@@ -581,12 +582,18 @@ def generated_people(
     big_moves: float,
     still_trunk: float = 0.0,
     still_girdle: float = 0.0,
+    low_thorax: float = 0.0,
 ) -> list[dict]:
     """`n` people of the bodies generator as `prepare_file` entries of one clip each."""
     from arms.body_episodes import BodySettings, accepted_run
 
     st = BodySettings(
-        T=frames, fps=fps, big_moves=big_moves, still_trunk=still_trunk, still_girdle=still_girdle
+        T=frames,
+        fps=fps,
+        big_moves=big_moves,
+        still_trunk=still_trunk,
+        still_girdle=still_girdle,
+        low_thorax=low_thorax,
     )
     out = []
     for i in range(n):
@@ -711,6 +718,7 @@ def main(argv=None) -> int:
     ap.add_argument("--big-moves", type=float, default=0.0, help="their share of big moves")
     ap.add_argument("--still-trunk", type=float, default=0.0, help="share with a still spine")
     ap.add_argument("--still-girdle", type=float, default=0.0, help="share, still collar bones")
+    ap.add_argument("--low-thorax", type=float, default=0.0, help="share with a low thorax")
     ap.add_argument("--clips", type=int, default=3, help="clips per file, spread over it")
     ap.add_argument("--frames", type=int, default=200, help="frames per clip")
     ap.add_argument("--fps", type=float, default=30.0, help="frame rate the clips are cut at")
@@ -730,11 +738,11 @@ def main(argv=None) -> int:
     if not args.files and args.people < 1:
         print("mocap.py: give BVH files or --people N (generated people)", file=sys.stderr)
         return 2
-    shares = (args.big_moves, args.still_trunk, args.still_girdle)
+    shares = (args.big_moves, args.still_trunk, args.still_girdle, args.low_thorax)
     if args.people < 0 or not all(0 <= x <= 1 for x in shares):
         print(
-            "mocap.py: --people must be >= 0, --big-moves, --still-trunk and --still-girdle "
-            "in [0, 1]",
+            "mocap.py: --people must be >= 0, --big-moves, --still-trunk, --still-girdle and "
+            "--low-thorax in [0, 1]",
             file=sys.stderr,
         )
         return 2
@@ -771,6 +779,7 @@ def main(argv=None) -> int:
             args.big_moves,
             args.still_trunk,
             args.still_girdle,
+            args.low_thorax,
         )
     import torch
 
@@ -788,6 +797,8 @@ def main(argv=None) -> int:
         if args.still_trunk or args.still_girdle:
             lines |= {"people_still_trunk": args.still_trunk}
             lines |= {"people_still_girdle": args.still_girdle}
+        if args.low_thorax:
+            lines |= {"people_low_thorax": args.low_thorax}
     for fd in bvh:
         tag = "" if len(bvh) == 1 else f".{fd['stem']}"
         names = list(fd["joints"])
@@ -818,7 +829,8 @@ def main(argv=None) -> int:
             }
             | {"up": args.up, "seed": args.seed}
             | {"people": args.people, "people_seed": args.people_seed, "big_moves": args.big_moves}
-            | {"still_trunk": args.still_trunk, "still_girdle": args.still_girdle},
+            | {"still_trunk": args.still_trunk, "still_girdle": args.still_girdle}
+            | {"low_thorax": args.low_thorax},
             "files": [
                 {
                     "path": fd["path"],

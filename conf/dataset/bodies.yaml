@@ -29,5 +29,8 @@ still_girdle: 0.0
 # raised forward or sideways, the trunk bowed: arms.body_motion.BIG_MOVES); 0: gait and reach
 big_moves: 0.0
 # share of people whose spine and base of the neck keep one pose (pelvis, hips, thorax and neck
-# one rigid part, as in a captured walk whose spine barely bends; drawn last); 0: every trunk bends
+# one rigid part, as in a captured walk whose spine barely bends); 0: every trunk bends
 still_trunk: 0.0
+# share of people whose thorax keypoint sits lower on the chest, below the balls of the collar
+# bones and the lower neck (a skeleton's mid-chest joint; drawn last); 0: at the shoulders' base
+low_thorax: 0.0

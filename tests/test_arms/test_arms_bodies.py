@@ -278,6 +278,35 @@ def test_a_still_trunk_keeps_pelvis_thorax_and_neck_one_rigid_part():
     np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
 
 
+def test_a_low_thorax_keeps_the_skeleton_and_moves_the_thorax_down_the_chest():
+    low = BodySettings(low_thorax=1.0, reach_probability=0.0)
+    high = BodySettings(reach_probability=0.0)
+    for sub in ("spine", "toes"):
+        run, _ = accepted_run("human", sub, 5, low)
+        ref, _ = accepted_run("human", sub, 5, high)
+        assert run.plan.keypoints == ref.plan.keypoints and run.plan.edges == ref.plan.edges
+        k = {name: i for i, name in enumerate(run.plan.keypoints)}
+
+        def dist(r, a, b, k=k):
+            return np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
+
+        # the thorax lower on the chest: nearer the pelvis, farther from the shoulders
+        assert dist(run, "pelvis", "thorax").mean() < 0.9 * dist(ref, "pelvis", "thorax").mean()
+        assert dist(run, "thorax", "shoulder_l").mean() > dist(ref, "thorax", "shoulder_l").mean()
+        # the girdle and the neck now turn on balls above it: those links bend, the rest not
+        bending = {run.plan.keypoints[run.plan.edges[n][1]] for n in run.plan.bending_links()}
+        ref_bending = {ref.plan.keypoints[ref.plan.edges[n][1]] for n in ref.plan.bending_links()}
+        assert bending - ref_bending == {"neck", "shoulder_l", "shoulder_r"}
+        assert dist(run, "thorax", "shoulder_l").std() > 1e-3
+        assert dist(ref, "thorax", "shoulder_l").std() < 1e-9
+        # drawn last: the legs move as without it
+        legs = [i for name, i in k.items() if name.startswith(("hip", "knee", "ankle", "toe"))]
+        np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
+    animal, _ = accepted_run("quadruped", "tail", 5, low)
+    animal_ref, _ = accepted_run("quadruped", "tail", 5, high)
+    np.testing.assert_array_equal(animal.keypoints, animal_ref.keypoints)
+
+
 def test_big_moves_lift_the_knees_and_raise_the_arms():
     big = BodySettings(big_moves=1.0, reach_probability=0.0)
     gait = BodySettings(reach_probability=0.0)
@@ -413,6 +442,7 @@ BAD = [
     (["dataset.still_girdle=-0.1"], "still_girdle"),
     (["dataset.big_moves=2"], "big_moves"),
     (["dataset.still_trunk=1.5"], "still_trunk"),
+    (["dataset.low_thorax=-1"], "low_thorax"),
     (["dataset.proportions=0.7"], "proportions"),
     (["dataset.unseen_test_families=[dog]"], "unseen_test_families"),
 ]

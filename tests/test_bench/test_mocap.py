@@ -356,6 +356,16 @@ def test_generated_people_are_scored_against_their_own_skeletons(capsys):
         j = fd["joints"]
         d = np.linalg.norm(clip[:, j["pelvis"]] - clip[:, j["neck"]], axis=-1)
         assert d.std() < 1e-9 * d.mean()
+    # a low thorax: nearer the pelvis than the same people's, the rest of the skeleton theirs
+    low = m.generated_people(2, seed=3, frames=100, fps=50.0, big_moves=0.0, low_thorax=1.0)
+    for fd, ref in zip(low, stiff):
+        assert fd["links"] == ref["links"]
+        j = fd["joints"]
+
+        def trunk(c, j=j):
+            return np.linalg.norm(c[:, j["pelvis"]] - c[:, j["thorax"]], axis=-1).mean()
+
+        assert trunk(fd["clips"][0]) < 0.9 * trunk(ref["clips"][0])
     assert m.main(["--people", "2", "--people-seed", "3", "--frames", "100", "--fps", "50"]) == 0
     lines = dict(line.split("=", 1) for line in capsys.readouterr().out.splitlines())
     assert lines["files"] == "0" and lines["people"] == "2" and lines["clips"] == "2"
@@ -368,6 +378,7 @@ def test_generated_people_are_scored_against_their_own_skeletons(capsys):
     "args, message",
     [([], "give BVH files or --people"), (["--people", "1", "--big-moves", "2"], "--big-moves"),
      (["--people", "1", "--still-trunk", "-1"], "--still-trunk"),
+     (["--people", "1", "--low-thorax", "2"], "--low-thorax"),
      (["--people", "1", "--frames", "50"], "at least 2 s")],
 )  # fmt: skip
 def test_bad_people_arguments_are_one_line_and_exit_2(capsys, args, message):
