@@ -68,10 +68,11 @@ default-model: install ## retrain the shipped relational.pt (about four hours on
 	$(PY) -m arms dataset=spatial_dynamic camera=tilted seed=2 out=data/spatial_dynamic_tilted_s2.h5 \
 	  workers=0 overwrite=true
 	@# half of the people with a spine and neck base that keep still, half with still collar
-	@# bones (as in a captured walk: pelvis, hips, thorax, neck and shoulders one rigid part)
+	@# bones (as in a captured walk: pelvis, hips, thorax, neck and shoulders one rigid part),
+	@# half with the thorax keypoint low on the chest (as a motion-capture chest joint)
 	$(PY) -m arms dataset=bodies camera=tilted 'camera.tilt=[20,89]' seed=1 \
-	  dataset.still_trunk=0.5 dataset.still_girdle=0.5 out=data/bodies_camera_still.h5 \
-	  workers=0 overwrite=true
+	  dataset.still_trunk=0.5 dataset.still_girdle=0.5 dataset.low_thorax=0.5 \
+	  out=data/bodies_camera_trunks.h5 workers=0 overwrite=true
 	$(PY) -m structure_learning.data.synthetic data/movers_2d.h5 --dim 2 --per-kind 100
 	$(PY) -m arms dataset=spatial_fixed seed=2 out=data/spatial_fixed_s2.h5 workers=0 overwrite=true
 	$(PY) -m arms dataset=spatial_dynamic seed=2 out=data/spatial_dynamic_s2.h5 workers=0 \
@@ -82,7 +83,7 @@ default-model: install ## retrain the shipped relational.pt (about four hours on
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 out=data/default_mix.h5 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_tilted.h5 \
-	  data/spatial_dynamic_tilted_s2.h5 data/bodies_camera_still.h5 data/movers_2d.h5 \
+	  data/spatial_dynamic_tilted_s2.h5 data/bodies_camera_trunks.h5 data/movers_2d.h5 \
 	  out=data/default_mix_projected.h5 overwrite=true
 	$(PY) -m arms combine data/fixed.h5 data/dynamic_slow.h5 data/dynamic_waves.h5 data/stiff.h5 \
 	  data/fixed_joints.h5 data/dynamic_joints_waves.h5 data/spatial_fixed_s2.h5 \
@@ -173,6 +174,7 @@ default-model-outputs: install ## the outputs of docs/results/default_model/ for
 	( set -e; $$P -m bench.mocap $$W --model $$M > $$O/mocap_$$T.txt; \
 	  $$P -m bench.mocap --people 100 --big-moves 0.5 --model $$M > $$O/mocap_people_$$T.txt; \
 	  $$P -m bench.mocap --people 100 --still-trunk 1 --still-girdle 1 --model $$M > $$O/mocap_people_still_$$T.txt; \
+	  $$P -m bench.mocap --people 100 --still-trunk 1 --still-girdle 1 --low-thorax 1 --model $$M > $$O/mocap_people_low_$$T.txt; \
 	  $$P -m bench.structureless --model $$M > $$O/structureless_$$T.txt; \
 	  $$P -m bench.calibration --model $$M $$(fig docs/img/reliability_relational.png) > $$O/calibration_$$T.txt; \
 	  $$P -m bench.files data/fixed.h5 data/dynamic.h5 --noise 0 0.01 --episodes 125 --checkpoint $$M > $$O/files_$$T.txt; \

@@ -186,8 +186,9 @@ def _check_content(content, path: Path) -> PackagedModel:
 #: files of 2026-12-24 keep those planar weights (and their record): the second and third
 #: entries beside projected weights whose run read default_mix_projected.h5 as
 #: default_mix_projected2.h5 (the third with spatial weights too), the last three beside
-#: projected and spatial weights whose runs read the recipe's own names, and the shipped file,
-#: whose projected run read default_mix_projected.h5 as default_mix_projected_still.h5.
+#: projected and spatial weights whose runs read the recipe's own names, the file of f8d771f,
+#: whose projected run read default_mix_projected.h5 as default_mix_projected_still.h5, and the
+#: shipped file, whose projected run read it as default_mix_projected_trunks.h5.
 RECORDED_NAMES = {
     "8efdda88627f7b9ad8c30e45d1c5063bc7d86d63aa3dd989773c30acee1439fb": {
         "mix_D.h5": "default_mix.h5",
@@ -216,6 +217,10 @@ RECORDED_NAMES = {
     "2e7721517d8aa6f016d1dbf76bfa88916253cb5b97c6dee3ad2f4069b2190e9a": {
         "mix_D.h5": "default_mix.h5",
         "default_mix_projected_still.h5": "default_mix_projected.h5",
+    },
+    "071cfd13b26e9c6763cbc45c18afdfde78e7eadc64faf570b684e6eb0f11c1b7": {
+        "mix_D.h5": "default_mix.h5",
+        "default_mix_projected_trunks.h5": "default_mix_projected.h5",
     },
 }
 

@@ -34,6 +34,7 @@ COLUMNS = (
     ("short_e", "E and F of 500 batches (5b7ac97)"),
     ("short_f", "F of 500 batches (f32a500)"),
     ("bent_e", "E of bending trunks (08dc105)"),
+    ("still_e", "E of still trunks (f8d771f)"),
     ("shipped", "shipped"),
 )
 MISSING = "-"
@@ -286,6 +287,7 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
             for stem, prefix in (
                 ("mocap_people", ""),
                 ("mocap_people_still", "spine and collar bones still, "),
+                ("mocap_people_low", "still, thorax low on the chest, "),
             )
             for view, label in (
                 ("3d", "3-D joint positions"),
