@@ -204,21 +204,18 @@ def _validate_bodies(cfg) -> None:
     jitter = float(ds.get("proportions", 0.1))
     if not 0 <= jitter < 0.5:
         raise UserError(f"dataset.proportions={jitter}: use a fraction in [0, 0.5)")
-    reach = float(ds.get("reach_probability", 0.5))
-    if not 0 <= reach <= 1:
-        raise UserError(f"dataset.reach_probability={reach}: use a probability in [0, 1]")
-    still = float(ds.get("still_girdle", 0.0))
-    if not 0 <= still <= 1:
-        raise UserError(f"dataset.still_girdle={still}: use a probability in [0, 1]")
-    big = float(ds.get("big_moves", 0.0))
-    if not 0 <= big <= 1:
-        raise UserError(f"dataset.big_moves={big}: use a probability in [0, 1]")
-    trunk = float(ds.get("still_trunk", 0.0))
-    if not 0 <= trunk <= 1:
-        raise UserError(f"dataset.still_trunk={trunk}: use a probability in [0, 1]")
-    low = float(ds.get("low_thorax", 0.0))
-    if not 0 <= low <= 1:
-        raise UserError(f"dataset.low_thorax={low}: use a probability in [0, 1]")
+    for name, share in _body_shares(ds).items():
+        if not 0 <= share <= 1:
+            raise UserError(f"dataset.{name}={share}: use a probability in [0, 1]")
+
+
+#: the `dataset.*` options of bodies that are shares of the people (`BodySettings` fields)
+BODY_SHARES = ("reach_probability", "still_girdle", "big_moves", "still_trunk", "low_thorax")
+
+
+def _body_shares(ds) -> dict[str, float]:
+    """{option: share} of `BODY_SHARES`, `BodySettings`' default where the config has none."""
+    return {n: float(ds.get(n, getattr(body_episodes.BodySettings, n))) for n in BODY_SHARES}
 
 
 def _body_sizes(cfg) -> tuple[tuple[str, tuple[float, float]], ...]:
@@ -250,11 +247,7 @@ def body_settings(cfg) -> body_episodes.BodySettings:
         fps=float(cfg["fps"]),
         sizes=_body_sizes(cfg),
         proportions=float(ds.get("proportions", 0.1)),
-        reach_probability=float(ds.get("reach_probability", 0.5)),
-        still_girdle=float(ds.get("still_girdle", 0.0)),
-        big_moves=float(ds.get("big_moves", 0.0)),
-        still_trunk=float(ds.get("still_trunk", 0.0)),
-        low_thorax=float(ds.get("low_thorax", 0.0)),
+        **_body_shares(ds),
         min_joint_range=float(cfg["min_joint_range"]),
         motion_scale=float(cfg.get("motion_scale", 1.0)),
         start_yaw=None if cfg.get("start_yaw") is None else float(cfg["start_yaw"]),
