@@ -10,7 +10,8 @@ a pose tracker's skeleton. A link joins two points fixed in one segment's frame,
 never changes, except the trunk's pelvis-thorax link of a body whose spine keeps no keypoint
 (as most trackers): it spans a ball of the back, and its length changes as the back bends
 (`bending_links`), and a person's thorax-shoulder and thorax-neck links where the thorax sits
-low on the chest (`lower_thorax`); the distance across a keypoint's joint changes.
+low on the chest (`lower_thorax`); the distance across a keypoint's joint changes. A person's
+pelvis keypoint can sit higher above the hips (`raise_pelvis`), a rigid part of the pelvis still.
 
 `draw_plan(family, substructure, rng, size, jitter)` draws the sizes (and, for `tree`, the
 shape); `body_spec(plan)` is its MjSpec. The motion is `arms.body_motion`, the episodes
@@ -275,6 +276,34 @@ def lower_thorax(plan: BodyPlan, share: float) -> BodyPlan:
             s = replace(s, pos=(s.pos[0], s.pos[1], s.pos[2] - drop))
         elif s.parent == "chest":  # the lower neck and the collar bones
             s = replace(s, pos=(s.pos[0], s.pos[1], s.pos[2] + drop))
+        segs.append(s)
+    return _plan(plan.family, plan.substructure, segs, plan.leg_length, plan.reach)
+
+
+#: the pelvis keypoint's height above the hip joints, as a share of the thigh's length, where
+#: `raise_pelvis` raises it
+HIGH_PELVIS = (0.3, 0.5)
+
+
+def raise_pelvis(plan: BodyPlan, share: float) -> BodyPlan:
+    """The same person with the pelvis keypoint placed higher above the hip joints, as
+    skeletons whose root sits in the pelvis above them do (a motion-capture root 7-12 % of the
+    height above the hips): the root, and the pelvis keypoint at it, go up to `share` of the
+    thigh's length above the hips (where they lie lower), and the hips and the lumbar ball go
+    down by as much in the root's frame, so that at rest every other keypoint stays where it
+    was and the trunk turns about the higher point. A plan that is not a person's is returned
+    unchanged."""
+    if plan.family != "human":
+        return plan
+    if not 0.0 < share < 1.0:
+        raise ValueError(f"share={share}: use a fraction in (0, 1)")
+    thigh = -plan.segment("shin_l").pos[2]  # the knee below the hip
+    below = -plan.segment("thigh_l").pos[2]  # the hips below the root
+    rise = max(share * thigh - below, 0.0)
+    segs = []
+    for s in plan.segments:
+        if s.parent == "pelvis":  # the thighs and the abdomen
+            s = replace(s, pos=(s.pos[0], s.pos[1], s.pos[2] - rise))
         segs.append(s)
     return _plan(plan.family, plan.substructure, segs, plan.leg_length, plan.reach)
 

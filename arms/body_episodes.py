@@ -16,7 +16,16 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from arms.bodies import DEFAULT_SIZES, LOW_THORAX, BodyPlan, body_spec, draw_plan, lower_thorax
+from arms.bodies import (
+    DEFAULT_SIZES,
+    HIGH_PELVIS,
+    LOW_THORAX,
+    BodyPlan,
+    body_spec,
+    draw_plan,
+    lower_thorax,
+    raise_pelvis,
+)
 from arms.body_motion import BodyMotion, ball_range, draw_motion
 from arms.build import _template
 from arms.camera import project, sample_view, scene_frame
@@ -39,6 +48,7 @@ class BodySettings:
     big_moves: float = 0.0  # a person's limbs pass through big poses in this share
     still_trunk: float = 0.0  # a person's spine and neck base keep still in this share
     low_thorax: float = 0.0  # a person's thorax keypoint sits lower on the chest in this share
+    high_pelvis: float = 0.0  # a person's pelvis keypoint sits higher above the hips in this share
     min_joint_range: float = 0.15  # rad; every ball and hinge turns at least this much
     motion_scale: float = 1.0  # of the joints' periodic amplitudes (arms.body_motion)
     min_speed: float = 0.25  # leg lengths per second: the root's distance from start to end
@@ -136,9 +146,12 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
         st.big_moves,
         st.still_trunk,
     )
-    # last of all, the thorax's place on the chest: the rest of the run is the seed's own
+    # last of all, the thorax's place on the chest: the rest of the run is the seed's own,
     if family == "human" and st.low_thorax > 0 and rng.random() < st.low_thorax:
         plan = lower_thorax(plan, rng.uniform(*LOW_THORAX))
+    # then the pelvis keypoint's height above the hips
+    if family == "human" and st.high_pelvis > 0 and rng.random() < st.high_pelvis:
+        plan = raise_pelvis(plan, rng.uniform(*HIGH_PELVIS))
     m = compile_body(plan)
     d = mujoco.MjData(m)
     qpos = np.tile(m.qpos0, (st.T, 1))

@@ -210,7 +210,14 @@ def _validate_bodies(cfg) -> None:
 
 
 #: the `dataset.*` options of bodies that are shares of the people (`BodySettings` fields)
-BODY_SHARES = ("reach_probability", "still_girdle", "big_moves", "still_trunk", "low_thorax")
+BODY_SHARES = (
+    "reach_probability",
+    "still_girdle",
+    "big_moves",
+    "still_trunk",
+    "low_thorax",
+    "high_pelvis",
+)
 
 
 def _body_shares(ds) -> dict[str, float]:

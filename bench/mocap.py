@@ -48,8 +48,9 @@ people, `arms.body_episodes.accepted_run` of seed [`--people-seed`, i], `--frame
 `--fps`, half of them with a spine keypoint, half with toes; `--big-moves` the share whose limbs
 pass through big poses, `--still-trunk` the share whose spine and neck base keep still,
 `--still-girdle` the share whose collar bones do, `--low-thorax` the share whose thorax sits
-low on the chest: `dataset.big_moves`, `dataset.still_trunk`, `dataset.still_girdle`,
-`dataset.low_thorax`) as one clip each, scored in the same views against their own skeletons:
+low on the chest, `--high-pelvis` the share whose pelvis keypoint sits high above the hips:
+`dataset.big_moves`, `dataset.still_trunk`, `dataset.still_girdle`, `dataset.low_thorax`,
+`dataset.high_pelvis`) as one clip each, scored in the same views against their own skeletons:
 the walk's views on many bodies of the kind, whose errors one clip cannot rank. Their wrong
 pairs are listed as `people/a-b`.
 
@@ -583,6 +584,7 @@ def generated_people(
     still_trunk: float = 0.0,
     still_girdle: float = 0.0,
     low_thorax: float = 0.0,
+    high_pelvis: float = 0.0,
 ) -> list[dict]:
     """`n` people of the bodies generator as `prepare_file` entries of one clip each."""
     from arms.body_episodes import BodySettings, accepted_run
@@ -594,6 +596,7 @@ def generated_people(
         still_trunk=still_trunk,
         still_girdle=still_girdle,
         low_thorax=low_thorax,
+        high_pelvis=high_pelvis,
     )
     out = []
     for i in range(n):
@@ -719,6 +722,7 @@ def main(argv=None) -> int:
     ap.add_argument("--still-trunk", type=float, default=0.0, help="share with a still spine")
     ap.add_argument("--still-girdle", type=float, default=0.0, help="share, still collar bones")
     ap.add_argument("--low-thorax", type=float, default=0.0, help="share with a low thorax")
+    ap.add_argument("--high-pelvis", type=float, default=0.0, help="share with a high pelvis")
     ap.add_argument("--clips", type=int, default=3, help="clips per file, spread over it")
     ap.add_argument("--frames", type=int, default=200, help="frames per clip")
     ap.add_argument("--fps", type=float, default=30.0, help="frame rate the clips are cut at")
@@ -739,10 +743,10 @@ def main(argv=None) -> int:
         print("mocap.py: give BVH files or --people N (generated people)", file=sys.stderr)
         return 2
     shares = (args.big_moves, args.still_trunk, args.still_girdle, args.low_thorax)
-    if args.people < 0 or not all(0 <= x <= 1 for x in shares):
+    if args.people < 0 or not all(0 <= x <= 1 for x in (*shares, args.high_pelvis)):
         print(
-            "mocap.py: --people must be >= 0, --big-moves, --still-trunk, --still-girdle and "
-            "--low-thorax in [0, 1]",
+            "mocap.py: --people must be >= 0, --big-moves, --still-trunk, --still-girdle, "
+            "--low-thorax and --high-pelvis in [0, 1]",
             file=sys.stderr,
         )
         return 2
@@ -780,6 +784,7 @@ def main(argv=None) -> int:
             args.still_trunk,
             args.still_girdle,
             args.low_thorax,
+            args.high_pelvis,
         )
     import torch
 
@@ -799,6 +804,8 @@ def main(argv=None) -> int:
             lines |= {"people_still_girdle": args.still_girdle}
         if args.low_thorax:
             lines |= {"people_low_thorax": args.low_thorax}
+        if args.high_pelvis:
+            lines |= {"people_high_pelvis": args.high_pelvis}
     for fd in bvh:
         tag = "" if len(bvh) == 1 else f".{fd['stem']}"
         names = list(fd["joints"])
@@ -830,7 +837,7 @@ def main(argv=None) -> int:
             | {"up": args.up, "seed": args.seed}
             | {"people": args.people, "people_seed": args.people_seed, "big_moves": args.big_moves}
             | {"still_trunk": args.still_trunk, "still_girdle": args.still_girdle}
-            | {"low_thorax": args.low_thorax},
+            | {"low_thorax": args.low_thorax, "high_pelvis": args.high_pelvis},
             "files": [
                 {
                     "path": fd["path"],

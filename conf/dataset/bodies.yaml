@@ -34,3 +34,6 @@ still_trunk: 0.0
 # share of people whose thorax keypoint sits lower on the chest, below the balls of the collar
 # bones and the lower neck (a skeleton's mid-chest joint; drawn last); 0: at the shoulders' base
 low_thorax: 0.0
+# share of people whose pelvis keypoint sits higher above the hip joints, 30-50 % of the thigh's
+# length (a motion-capture root in the pelvis; drawn after the thorax); 0: 0-7.5 % of the height
+high_pelvis: 0.0

@@ -307,6 +307,37 @@ def test_a_low_thorax_keeps_the_skeleton_and_moves_the_thorax_down_the_chest():
     np.testing.assert_array_equal(animal.keypoints, animal_ref.keypoints)
 
 
+def test_a_high_pelvis_keeps_the_skeleton_and_raises_the_pelvis_above_the_hips():
+    high = BodySettings(high_pelvis=1.0, reach_probability=0.0)
+    plain = BodySettings(reach_probability=0.0)
+    for sub in ("spine", "toes"):
+        run, _ = accepted_run("human", sub, 5, high)
+        ref, _ = accepted_run("human", sub, 5, plain)
+        assert run.plan.keypoints == ref.plan.keypoints and run.plan.edges == ref.plan.edges
+        assert run.plan.bending_links() == ref.plan.bending_links()
+        k = {name: i for i, name in enumerate(run.plan.keypoints)}
+
+        def dist(r, a, b, k=k):
+            return np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
+
+        # the pelvis keypoint 30-50 % of the thigh above the hips, still rigid with them
+        thigh = dist(run, "hip_l", "knee_l").mean()
+        mid = (run.keypoints[:, k["hip_l"]] + run.keypoints[:, k["hip_r"]]) / 2
+        above = np.linalg.norm(run.keypoints[:, k["pelvis"]] - mid, axis=-1)
+        assert 0.3 * thigh - 1e-9 <= above.min() and above.max() <= 0.5 * thigh * 1.2
+        assert dist(run, "pelvis", "hip_l").mean() > dist(ref, "pelvis", "hip_l").mean()
+        for a, b in (("pelvis", "hip_l"), ("pelvis", "hip_r"), ("hip_l", "hip_r")):
+            assert dist(run, a, b).std() < 1e-9
+        # every other link keeps its length
+        for i, j in run.plan.edges:
+            a, b = run.plan.keypoints[i], run.plan.keypoints[j]
+            if "pelvis" not in (a, b):
+                np.testing.assert_allclose(dist(run, a, b)[0], dist(ref, a, b)[0], atol=1e-9)
+    animal, _ = accepted_run("quadruped", "tail", 5, high)
+    animal_ref, _ = accepted_run("quadruped", "tail", 5, plain)
+    np.testing.assert_array_equal(animal.keypoints, animal_ref.keypoints)
+
+
 def test_big_moves_lift_the_knees_and_raise_the_arms():
     big = BodySettings(big_moves=1.0, reach_probability=0.0)
     gait = BodySettings(reach_probability=0.0)
@@ -443,6 +474,7 @@ BAD = [
     (["dataset.big_moves=2"], "big_moves"),
     (["dataset.still_trunk=1.5"], "still_trunk"),
     (["dataset.low_thorax=-1"], "low_thorax"),
+    (["dataset.high_pelvis=2"], "high_pelvis"),
     (["dataset.proportions=0.7"], "proportions"),
     (["dataset.unseen_test_families=[dog]"], "unseen_test_families"),
 ]

@@ -366,6 +366,17 @@ def test_generated_people_are_scored_against_their_own_skeletons(capsys):
             return np.linalg.norm(c[:, j["pelvis"]] - c[:, j["thorax"]], axis=-1).mean()
 
         assert trunk(fd["clips"][0]) < 0.9 * trunk(ref["clips"][0])
+    # a high pelvis: farther above the hips than the same people's, the skeleton theirs
+    high = m.generated_people(2, seed=3, frames=100, fps=50.0, big_moves=0.0, high_pelvis=1.0)
+    plain = m.generated_people(2, seed=3, frames=100, fps=50.0, big_moves=0.0)
+    for fd, ref in zip(high, plain):
+        assert fd["links"] == ref["links"]
+        j = fd["joints"]
+
+        def hip(c, j=j):
+            return np.linalg.norm(c[:, j["pelvis"]] - c[:, j["hip_l"]], axis=-1).mean()
+
+        assert hip(fd["clips"][0]) > hip(ref["clips"][0])
     assert m.main(["--people", "2", "--people-seed", "3", "--frames", "100", "--fps", "50"]) == 0
     lines = dict(line.split("=", 1) for line in capsys.readouterr().out.splitlines())
     assert lines["files"] == "0" and lines["people"] == "2" and lines["clips"] == "2"
@@ -379,6 +390,7 @@ def test_generated_people_are_scored_against_their_own_skeletons(capsys):
     [([], "give BVH files or --people"), (["--people", "1", "--big-moves", "2"], "--big-moves"),
      (["--people", "1", "--still-trunk", "-1"], "--still-trunk"),
      (["--people", "1", "--low-thorax", "2"], "--low-thorax"),
+     (["--people", "1", "--high-pelvis", "-1"], "--high-pelvis"),
      (["--people", "1", "--frames", "50"], "at least 2 s")],
 )  # fmt: skip
 def test_bad_people_arguments_are_one_line_and_exit_2(capsys, args, message):
