@@ -175,6 +175,7 @@ default-model-outputs: install ## the outputs of docs/results/default_model/ for
 	  $$P -m bench.mocap --people 100 --big-moves 0.5 --model $$M > $$O/mocap_people_$$T.txt; \
 	  $$P -m bench.mocap --people 100 --still-trunk 1 --still-girdle 1 --model $$M > $$O/mocap_people_still_$$T.txt; \
 	  $$P -m bench.mocap --people 100 --still-trunk 1 --still-girdle 1 --low-thorax 1 --model $$M > $$O/mocap_people_low_$$T.txt; \
+	  $$P -m bench.mocap --people 100 --big-moves 0.5 --high-pelvis 1 --model $$M > $$O/mocap_people_pelvis_$$T.txt; \
 	  $$P -m bench.structureless --model $$M > $$O/structureless_$$T.txt; \
 	  $$P -m bench.calibration --model $$M $$(fig docs/img/reliability_relational.png) > $$O/calibration_$$T.txt; \
 	  $$P -m bench.files data/fixed.h5 data/dynamic.h5 --noise 0 0.01 --episodes 125 --checkpoint $$M > $$O/files_$$T.txt; \

@@ -288,6 +288,7 @@ TABLES: dict[str, tuple[str, list[tuple[str, Cell]]]] = {
                 ("mocap_people", ""),
                 ("mocap_people_still", "spine and collar bones still, "),
                 ("mocap_people_low", "still, thorax low on the chest, "),
+                ("mocap_people_pelvis", "pelvis high above the hips, "),
             )
             for view, label in (
                 ("3d", "3-D joint positions"),
