@@ -287,8 +287,8 @@ HIGH_PELVIS = (0.3, 0.5)
 
 def raise_pelvis(plan: BodyPlan, share: float) -> BodyPlan:
     """The same person with the pelvis keypoint placed higher above the hip joints, as
-    skeletons whose root sits in the pelvis above them do (a motion-capture root 7-12 % of the
-    height above the hips): the root, and the pelvis keypoint at it, go up to `share` of the
+    skeletons whose root sits in the pelvis above them do (a motion-capture root, at or above
+    the top of `_human`'s 0-7.5 % of the height): the root, and the pelvis keypoint at it, go up to `share` of the
     thigh's length above the hips (where they lie lower), and the hips and the lumbar ball go
     down by as much in the root's frame, so that at rest every other keypoint stays where it
     was and the trunk turns about the higher point. A plan that is not a person's is returned

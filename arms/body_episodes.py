@@ -146,10 +146,10 @@ def simulate(family: str, sub: str, rng: np.random.Generator, st: BodySettings) 
         st.big_moves,
         st.still_trunk,
     )
-    # last of all, the thorax's place on the chest: the rest of the run is the seed's own,
+    # last of all, the thorax's place on the chest, then the pelvis keypoint's height above
+    # the hips: the rest of the run is the seed's own
     if family == "human" and st.low_thorax > 0 and rng.random() < st.low_thorax:
         plan = lower_thorax(plan, rng.uniform(*LOW_THORAX))
-    # then the pelvis keypoint's height above the hips
     if family == "human" and st.high_pelvis > 0 and rng.random() < st.high_pelvis:
         plan = raise_pelvis(plan, rng.uniform(*HIGH_PELVIS))
     m = compile_body(plan)

@@ -742,8 +742,14 @@ def main(argv=None) -> int:
     if not args.files and args.people < 1:
         print("mocap.py: give BVH files or --people N (generated people)", file=sys.stderr)
         return 2
-    shares = (args.big_moves, args.still_trunk, args.still_girdle, args.low_thorax)
-    if args.people < 0 or not all(0 <= x <= 1 for x in (*shares, args.high_pelvis)):
+    shares = (
+        args.big_moves,
+        args.still_trunk,
+        args.still_girdle,
+        args.low_thorax,
+        args.high_pelvis,
+    )
+    if args.people < 0 or not all(0 <= x <= 1 for x in shares):
         print(
             "mocap.py: --people must be >= 0, --big-moves, --still-trunk, --still-girdle, "
             "--low-thorax and --high-pelvis in [0, 1]",

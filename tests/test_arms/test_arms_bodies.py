@@ -278,17 +278,25 @@ def test_a_still_trunk_keeps_pelvis_thorax_and_neck_one_rigid_part():
     np.testing.assert_array_equal(run.keypoints[:, legs], ref.keypoints[:, legs])
 
 
+def _person_beside(sub, settings, ref_settings):
+    """The person of seed 5 drawn with `settings` and with `ref_settings` (the same skeleton,
+    which it checks), the keypoint index by name and the distance of two keypoints per frame."""
+    run, _ = accepted_run("human", sub, 5, settings)
+    ref, _ = accepted_run("human", sub, 5, ref_settings)
+    assert run.plan.keypoints == ref.plan.keypoints and run.plan.edges == ref.plan.edges
+    k = {name: i for i, name in enumerate(run.plan.keypoints)}
+
+    def dist(r, a, b):
+        return np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
+
+    return run, ref, k, dist
+
+
 def test_a_low_thorax_keeps_the_skeleton_and_moves_the_thorax_down_the_chest():
     low = BodySettings(low_thorax=1.0, reach_probability=0.0)
     high = BodySettings(reach_probability=0.0)
     for sub in ("spine", "toes"):
-        run, _ = accepted_run("human", sub, 5, low)
-        ref, _ = accepted_run("human", sub, 5, high)
-        assert run.plan.keypoints == ref.plan.keypoints and run.plan.edges == ref.plan.edges
-        k = {name: i for i, name in enumerate(run.plan.keypoints)}
-
-        def dist(r, a, b, k=k):
-            return np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
+        run, ref, k, dist = _person_beside(sub, low, high)
 
         # the thorax lower on the chest: nearer the pelvis, farther from the shoulders
         assert dist(run, "pelvis", "thorax").mean() < 0.9 * dist(ref, "pelvis", "thorax").mean()
@@ -311,14 +319,8 @@ def test_a_high_pelvis_keeps_the_skeleton_and_raises_the_pelvis_above_the_hips()
     high = BodySettings(high_pelvis=1.0, reach_probability=0.0)
     plain = BodySettings(reach_probability=0.0)
     for sub in ("spine", "toes"):
-        run, _ = accepted_run("human", sub, 5, high)
-        ref, _ = accepted_run("human", sub, 5, plain)
-        assert run.plan.keypoints == ref.plan.keypoints and run.plan.edges == ref.plan.edges
+        run, ref, k, dist = _person_beside(sub, high, plain)
         assert run.plan.bending_links() == ref.plan.bending_links()
-        k = {name: i for i, name in enumerate(run.plan.keypoints)}
-
-        def dist(r, a, b, k=k):
-            return np.linalg.norm(r.keypoints[:, k[a]] - r.keypoints[:, k[b]], axis=-1)
 
         # the pelvis keypoint 30-50 % of the thigh above the hips, still rigid with them
         thigh = dist(run, "hip_l", "knee_l").mean()
